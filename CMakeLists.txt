@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.20)
+project(blobtree VERSION 0.1.0 DESCRIPTION "Implicit-surface modeling with the BlobTree" LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(BLOBTREE_TOPLEVEL OFF)
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+    set(BLOBTREE_TOPLEVEL ON)
+endif()
+
+option(BLOBTREE_BUILD_TESTS "Build the tests" ${BLOBTREE_TOPLEVEL})
+option(BLOBTREE_BUILD_EXAMPLES "Build the examples" ${BLOBTREE_TOPLEVEL})
+option(BLOBTREE_BUILD_APPS "Build the blobtree command line" ${BLOBTREE_TOPLEVEL})
+option(BLOBTREE_BUILD_BENCHMARKS "Build the benchmarks in bench/" OFF)
+option(BLOBTREE_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
+option(BLOBTREE_NATIVE "Compile with -march=native" OFF)
+option(BLOBTREE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(BlobtreeHelpers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+add_subdirectory(fields)
+add_subdirectory(blobtree)
+add_subdirectory(raymarch)
+add_subdirectory(polygonize)
+add_subdirectory(scene)
+
+if(BLOBTREE_BUILD_APPS)
+    add_subdirectory(apps)
+endif()
+if(BLOBTREE_BUILD_EXAMPLES)
+    add_subdirectory(examples)
+endif()
+if(BLOBTREE_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+endif()
+if(BLOBTREE_BUILD_BENCHMARKS)
+    add_subdirectory(bench)
+endif()
+
+include(BlobtreeInstall)

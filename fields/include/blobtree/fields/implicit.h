@@ -1,0 +1,87 @@
+#pragma once
+/// @file implicit.h
+/// The analytic implicit surfaces of classic ray tracing, as functions F with F < 0 inside.
+/// A leaf of the tree built from a shape has the field iso - F(p).
+
+#include <blobtree/fields/aabb.h>
+#include <blobtree/fields/interval.h>
+#include <blobtree/fields/math.h>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace blobtree {
+
+enum class ShapeType : std::uint8_t {
+    Sphere,
+    Cube,
+    Torus,
+    Cylinder,
+    Paraboloid,
+    Hyperboloid,
+    Quadric,
+    Superellipsoid,
+    Supertoroid,
+    Ratioquadric,
+    Polynomial
+};
+
+const char* shapeName(ShapeType t);
+
+/// One term c x^i y^j z^k of a polynomial.
+struct PolynomialTerm {
+    Real c = 0;
+    int i = 0, j = 0, k = 0;
+};
+
+/// An implicit shape. Which fields are used depends on @c type:
+///   Sphere: center, radius                    F = |p - c|^2 - r^2
+///   Cube: lo, hi                              F = max_i (|p_i - c_i| - h_i)
+///   Torus: major, minor (axis z)              F = (major - sqrt(x^2 + y^2))^2 + z^2 - minor^2
+///   Cylinder: radius (axis z)                 F = x^2 + y^2 - r^2
+///   Paraboloid                                F = x^2 + y^2 - z
+///   Hyperboloid (one sheet)                   F = x^2 + y^2 - z^2 - 1
+///   Quadric: coefficients A..J                F = Ax^2+By^2+Cz^2+Dxy+Exz+Fyz+Gx+Hy+Iz+J
+///   Superellipsoid: exponents[0..1] = e1, e2  F = (|x|^(2/e2)+|y|^(2/e2))^(e2/e1)+|z|^(2/e1)-1
+///   Supertoroid: major, minor, exponents e1, e2
+///                F = (|s - major|/minor)^(2/e1) + (|z|/minor)^(2/e1) - 1,
+///                s = (|x|^(2/e2) + |y|^(2/e2))^(e2/2)
+///   Ratioquadric: exponents[0..2] = p, q, r in (0, 1]
+///                F = g_p(x^2) + g_q(y^2) + g_r(z^2) - 1, g_p(u) = u / (p + (1 - p) u)
+///   Polynomial: terms                         F = sum c x^i y^j z^k
+struct ImplicitShape {
+    ShapeType type = ShapeType::Sphere;
+    Vec3 center = Vec3::Zero();
+    Real radius = 1;
+    Vec3 lo = Vec3::Constant(-1), hi = Vec3::Constant(1);
+    Real major = 1, minor = 0.25;
+    std::array<Real, 10> coefficients{};
+    Vec3 exponents = Vec3::Ones();
+    std::vector<PolynomialTerm> terms;
+
+    static ImplicitShape sphere(const Vec3& center, Real radius);
+    static ImplicitShape cube(const Vec3& lo, const Vec3& hi);
+    static ImplicitShape torus(Real major, Real minor);
+    static ImplicitShape cylinder(Real radius);
+    static ImplicitShape paraboloid();
+    static ImplicitShape hyperboloid();
+    static ImplicitShape quadric(const std::array<Real, 10>& coefficients);
+    static ImplicitShape superellipsoid(Real e1, Real e2);
+    static ImplicitShape supertoroid(Real major, Real minor, Real e1, Real e2);
+    static ImplicitShape ratioquadric(Real p, Real q, Real r);
+    static ImplicitShape polynomial(std::vector<PolynomialTerm> terms);
+
+    /// F(p).
+    Real value(const Vec3& p) const;
+    /// F(p) and its gradient (analytic; where F is not differentiable, a one-sided gradient).
+    Real valueAndGradient(const Vec3& p, Vec3& gradient) const;
+    /// Box holding {F <= 0}; AABB::entire() where that set is unbounded.
+    AABB bounds() const;
+    /// Outward-rounded range of F over @p box (may be infinite for unbounded boxes).
+    Interval range(const AABB& box) const;
+    /// Upper bound of |grad F| over @p box (may be +inf).
+    Real gradientBound(const AABB& box) const;
+};
+
+}  // namespace blobtree

@@ -1,0 +1,22 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# The Catch main is compiled once and linked into every test binary.
+add_library(blobtree_catch_main OBJECT main.cpp)
+target_link_libraries(blobtree_catch_main PUBLIC Catch2::Catch2)
+
+# blobtree_add_test(module SOURCES ... DEPS ...): one test binary per module.
+function(blobtree_add_test module)
+    cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+    add_executable(test_${module} ${ARG_SOURCES} $<TARGET_OBJECTS:blobtree_catch_main>)
+    target_include_directories(test_${module} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+    target_link_libraries(test_${module} PRIVATE Catch2::Catch2 blobtree_options ${ARG_DEPS})
+    catch_discover_tests(test_${module} TEST_PREFIX "${module}:"
+                         PROPERTIES ENVIRONMENT "BLOBTREE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endfunction()
+
+foreach(dir fields tree raymarch scene apps polygonize)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+        add_subdirectory(${dir})
+    endif()
+endforeach()

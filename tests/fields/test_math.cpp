@@ -1,0 +1,103 @@
+#include <blobtree/fields/aabb.h>
+#include <blobtree/fields/interval.h>
+#include <blobtree/fields/math.h>
+
+#include <catch2/catch.hpp>
+#include <random>
+
+using namespace blobtree;
+using LD = long double;
+
+TEST_CASE("solveQuadratic is accurate where the textbook formula cancels", "[math]") {
+    std::mt19937_64 rng(1);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int trial = 0; trial < 100000; ++trial) {
+        // Roots r0, r1 spread over many magnitudes.
+        double r0 = u(rng) * std::pow(10.0, 8 * u(rng));
+        double r1 = u(rng) * std::pow(10.0, 8 * u(rng));
+        double a = 1 + std::fabs(u(rng));
+        // Coefficients rounded to double; compare with the roots of the rounded polynomial,
+        // solved in long double.
+        double b = -a * (r0 + r1), c = a * r0 * r1;
+        LD disc = (LD)b * b - 4 * (LD)a * c;
+        if (disc < 0) continue;
+        LD s = std::sqrt(disc);
+        LD q = b < 0 ? -0.5L * (b - s) : -0.5L * (b + s);
+        if (q == 0) continue;
+        LD e0 = q / a, e1 = c / q;
+        if (e0 > e1) std::swap(e0, e1);
+        double t0 = 0, t1 = 0;
+        REQUIRE(solveQuadratic(a, b, c, t0, t1) == 2);
+        INFO("trial " << trial << " a=" << a << " b=" << b << " c=" << c);
+        CHECK(std::fabs(t0 - e0) <= 8 * kMachineEpsilon * std::fabs(e0) + 1e-300);
+        CHECK(std::fabs(t1 - e1) <= 8 * kMachineEpsilon * std::fabs(e1) + 1e-300);
+    }
+}
+
+TEST_CASE("solveQuadratic degenerate cases", "[math]") {
+    double t0, t1;
+    CHECK(solveQuadratic(1, 0, 1, t0, t1) == 0);
+    REQUIRE(solveQuadratic(0, 2, -4, t0, t1) == 1);
+    CHECK(t0 == 2);
+    CHECK(solveQuadratic(0, 0, 1, t0, t1) == 0);
+    REQUIRE(solveQuadratic(1, 0, 0, t0, t1) == 2);
+    CHECK(t0 == 0);
+    CHECK(t1 == 0);
+}
+
+TEST_CASE("Interval operations contain every sampled result", "[math][interval]") {
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-10, 10), w(0, 1);
+    for (int trial = 0; trial < 20000; ++trial) {
+        INFO("trial " << trial);
+        Interval a = Interval::hull(u(rng), u(rng)), b = Interval::hull(u(rng), u(rng));
+        for (int s = 0; s < 8; ++s) {
+            // Endpoints a third of the time (adversarial), interior otherwise.
+            double x = s % 3 == 0 ? a.lo : (s % 3 == 1 ? a.hi : a.lo + w(rng) * a.width());
+            double y = s % 3 == 1 ? b.lo : (s % 3 == 2 ? b.hi : b.lo + w(rng) * b.width());
+            LD X = x, Y = y;
+            CHECK((a + b).contains((double)(X + Y)));
+            CHECK((a - b).contains((double)(X - Y)));
+            CHECK((a * b).contains((double)(X * Y)));
+            if (!b.contains(0)) CHECK((a / b).contains((double)(X / Y)));
+            CHECK(sqr(a).contains((double)(X * X)));
+            CHECK(pow(a, 3).contains((double)(X * X * X)));
+            CHECK(pow(a, 4).contains((double)(X * X * X * X)));
+            CHECK(abs(a).contains(std::fabs(x)));
+            CHECK(min(a, b).contains(std::min(x, y)));
+            CHECK(max(a, b).contains(std::max(x, y)));
+            if (x >= 0) CHECK(sqrt(a).contains((double)std::sqrt(X)));
+            if (x < 5) CHECK(exp(a).contains((double)std::exp(X)));
+        }
+    }
+}
+
+TEST_CASE("AABB transformed bounds every transformed point", "[math][aabb]") {
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int trial = 0; trial < 1000; ++trial) {
+        Affine m;
+        m.A = Mat3::Random() * 3;
+        m.b = Vec3::Random() * 5;
+        AABB box(Vec3(u(rng), u(rng), u(rng)), Vec3::Zero());
+        box.hi = box.lo + Vec3(1 + u(rng), 1 + u(rng), 1 + u(rng));
+        AABB t = box.transformed(m);
+        for (int i = 0; i < 8; ++i) CHECK(t.contains(m.apply(box.corner(i))));
+    }
+}
+
+TEST_CASE("spectralNorm bounds |A v| / |v|", "[math]") {
+    std::mt19937_64 rng(4);
+    for (int trial = 0; trial < 200; ++trial) {
+        Mat3 A = Mat3::Random();
+        Real n = spectralNorm(A);
+        for (int s = 0; s < 50; ++s) {
+            Vec3 v = Vec3::Random();
+            CHECK((A * v).norm() <= n * v.norm() * (1 + 1e-12));
+        }
+        // The bound is tight: power iteration reaches it.
+        Vec3 v = Vec3::Ones();
+        for (int it = 0; it < 200; ++it) v = (A.transpose() * (A * v)).normalized();
+        CHECK((A * v).norm() >= n * (1 - 1e-6));
+    }
+}
