@@ -1,1 +1,3 @@
-# module blobtree
+blobtree_add_module(tree
+    SOURCES src/tree.cpp src/compile.cpp src/evaluator.cpp src/bvh.cpp
+    DEPS blobtree::fields)

@@ -17,7 +17,8 @@ endif()
 # Private build options (warnings, optimisation); never exported to users.
 add_library(blobtree_options INTERFACE)
 target_compile_options(blobtree_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
-                       -Wno-unused-parameter)
+                       -Wno-unused-parameter
+                       $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 if(BLOBTREE_WARNINGS_AS_ERRORS)
     target_compile_options(blobtree_options INTERFACE -Werror)
 endif()

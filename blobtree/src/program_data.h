@@ -1,0 +1,198 @@
+#pragma once
+// Internal layout of a compiled Program (not installed).
+
+#include <blobtree/tree/program.h>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace blobtree::detail {
+
+/// Bounding volume hierarchy over boxes: binary, nodes in depth-first order, leaves hold
+/// ranges of the item permutation.
+struct Bvh {
+    struct Node {
+        AABB box;
+        std::uint32_t first = 0;  ///< leaf: first item; inner: index of the right child
+        std::uint32_t count = 0;  ///< leaf: item count; inner: 0 (left child follows the node)
+    };
+    std::vector<Node> nodes;
+    std::vector<std::uint32_t> items;  ///< permutation of item indices
+
+    void build(const std::vector<AABB>& boxes, int leafSize);
+    bool empty() const { return nodes.empty(); }
+    /// Calls f(item) for each item whose box contains p.
+    template <typename F>
+    void forEachContaining(const Vec3& p, F&& f) const;
+    /// Calls f(item) for each item whose box overlaps b.
+    template <typename F>
+    void forEachOverlapping(const AABB& b, F&& f) const;
+};
+
+enum class GroupOp : std::uint8_t { Sum, Max, Min };
+
+/// Skeletal primitives of one sum/max/min node, in one frame, in structure-of-arrays form.
+/// Members are sorted by (skeleton type, kernel), so runs share their inner loop.
+struct PrimGroup {
+    GroupOp op = GroupOp::Sum;
+    std::uint32_t frame = 0;
+    bool includeZero = false;  ///< max/min: a member outside this group's list contributes 0
+    std::uint32_t totalMembers = 0;  ///< members before specialisation (for includeZero)
+
+    // Per member.
+    std::vector<SkeletonType> skel;
+    std::vector<std::uint32_t> skelIndex;  ///< index into the table of its skeleton type
+    std::vector<std::uint16_t> kernel;     ///< index into kernels
+    std::vector<Real> strength, invR2, uCut, radius;
+    std::vector<AABB> boxes;               ///< support boxes (frame coordinates)
+    std::vector<Kernel> kernels;
+
+    // Skeleton tables.
+    std::vector<Vec3> points;
+    std::vector<SegmentSkeleton> segments;
+    std::vector<TriangleSkeleton> triangles;
+    std::vector<PolygonSkeleton> polygons;
+    std::vector<CircleSkeleton> circles;
+    std::vector<BoxSkeleton> boxSkeletons;
+
+    /// Runs [begin, end) of members with the same skeleton type and kernel.
+    struct Run {
+        std::uint32_t begin, end;
+    };
+    std::vector<Run> runs;
+
+    Bvh bvh;  ///< over boxes; empty when the group is small (brute force is faster)
+    AABB support;
+
+    std::size_t size() const { return skel.size(); }
+    /// Distance squared from frame point q to member m's skeleton, and the closest point.
+    Real distanceSquared(std::uint32_t m, const Vec3& q, Vec3& closest) const;
+    /// Conservative range of member m's skeleton distance over a frame box.
+    Interval distanceRange(std::uint32_t m, const AABB& box) const;
+    /// A group with the members @p keep of this one (in order), its BVH rebuilt as needed.
+    PrimGroup subset(const std::vector<std::uint32_t>& keep, int leafSize) const;
+};
+
+/// A call of a shared sub-program through an affine map (tape input -> sub-program input).
+struct Instance {
+    std::uint32_t tape = 0;
+    Affine localFromTape;
+    Mat3 gradientMap;  ///< localFromTape.A^T: maps sub-program gradients back
+    Real norm = 1;     ///< spectral norm of localFromTape.A (Lipschitz factor)
+    AABB box;          ///< zero support in tape coordinates (entire if unbounded)
+};
+
+struct InstGroup {
+    GroupOp op = GroupOp::Sum;
+    bool includeZero = false;
+    std::uint32_t totalMembers = 0;
+    std::vector<std::uint32_t> instances;  ///< indices into ProgramData::instances
+    std::vector<AABB> boxes;
+    Bvh bvh;
+};
+
+enum class Op : std::uint8_t {
+    Const,      ///< out = constant a (index into constants)
+    Frame,      ///< frame point a computed from the tape input
+    Prims,      ///< out = group a (PrimGroup)
+    Instances,  ///< out = group a (InstGroup)
+    Call,       ///< out = instance a (unbounded support)
+    Implicit,   ///< out = iso - F_a(frame b)
+    Add,        ///< out = a + b
+    Max,        ///< out = max(a, b) (a on ties)
+    Min,        ///< out = min(a, b) (a on ties)
+    Diff,       ///< out = min(a, 2 iso - b) (a on ties)
+    Reflect,    ///< out = 2 iso - a
+    Copy        ///< out = a
+};
+
+struct Clause {
+    Op op;
+    std::uint32_t out, a, b;
+};
+
+struct Frame {
+    Affine localFromTape;
+    Mat3 gradientMap;  ///< A^T
+    Real norm = 1;     ///< spectral norm of A
+};
+
+struct ImplicitLeaf {
+    ImplicitShape shape;
+    std::uint32_t frame = 0;
+};
+
+struct Tape {
+    std::vector<Clause> clauses;
+    std::vector<PrimGroup> prims;
+    std::vector<InstGroup> instGroups;
+    std::vector<ImplicitLeaf> implicits;
+    std::vector<Frame> frames;     ///< frame 0 is the identity
+    std::vector<Real> constants;
+    std::uint32_t registers = 0;
+    std::uint32_t result = 0;      ///< register holding the tape's value
+    int depth = 0;                 ///< sub-program call depth below this tape
+    AABB support;                  ///< zero support in tape coordinates
+};
+
+struct ProgramData {
+    FieldParams params;
+    /// Tape 0 is the root. Sub-program tapes are shared (not copied) by specialised programs.
+    std::vector<std::shared_ptr<const Tape>> tapes;
+    std::shared_ptr<const std::vector<Instance>> instances;
+    AABB bounds, support;
+    Real scale = 1;
+    Real lipschitz = kInfinity;
+};
+
+/// Builds the runs and, for large groups, the BVH of a group whose members are filled in.
+void finishGroup(PrimGroup& g, int leafSize);
+
+// ---------------------------------------------------------------------------------------------
+
+template <typename F>
+void Bvh::forEachContaining(const Vec3& p, F&& f) const {
+    if (nodes.empty()) return;
+    std::uint32_t stack[64];
+    int sp = 0;
+    std::uint32_t n = 0;
+    for (;;) {
+        const Node& node = nodes[n];
+        if (node.box.contains(p)) {
+            if (node.count > 0) {
+                for (std::uint32_t i = 0; i < node.count; ++i) f(items[node.first + i]);
+            } else {
+                stack[sp++] = node.first;
+                n = n + 1;
+                continue;
+            }
+        }
+        if (sp == 0) break;
+        n = stack[--sp];
+    }
+}
+
+template <typename F>
+void Bvh::forEachOverlapping(const AABB& b, F&& f) const {
+    if (nodes.empty()) return;
+    std::uint32_t stack[64];
+    int sp = 0;
+    std::uint32_t n = 0;
+    for (;;) {
+        const Node& node = nodes[n];
+        if (node.box.overlaps(b)) {
+            if (node.count > 0) {
+                for (std::uint32_t i = 0; i < node.count; ++i) f(items[node.first + i]);
+            } else {
+                stack[sp++] = node.first;
+                n = n + 1;
+                continue;
+            }
+        }
+        if (sp == 0) break;
+        n = stack[--sp];
+    }
+}
+
+}  // namespace blobtree::detail

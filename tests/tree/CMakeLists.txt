@@ -1,0 +1,3 @@
+blobtree_add_test(tree
+    SOURCES test_tree.cpp test_program.cpp
+    DEPS blobtree::tree)
