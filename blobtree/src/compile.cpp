@@ -38,7 +38,7 @@ Interval PrimGroup::distanceRange(std::uint32_t m, const AABB& box) const {
     return Interval(0, kInfinity);
 }
 
-PrimGroup PrimGroup::subset(const std::vector<std::uint32_t>& keep, int leafSize) const {
+PrimGroup PrimGroup::subset(const std::vector<std::uint32_t>& keep, std::size_t bvhAbove) const {
     PrimGroup g;
     g.op = op;
     g.frame = frame;
@@ -82,13 +82,13 @@ PrimGroup PrimGroup::subset(const std::vector<std::uint32_t>& keep, int leafSize
                 break;
         }
     }
-    finishGroup(g, leafSize);
+    finishGroup(g, 4, bvhAbove);
     return g;
 }
 
 namespace {
 
-constexpr int kBruteForceMembers = 8;  // groups up to this size skip their BVH
+constexpr std::size_t kBruteForceMembers = 8;  // groups up to this size skip their BVH
 
 /// Analysis of one unique node of the DAG.
 struct NodeInfo {
@@ -349,12 +349,12 @@ private:
                     break;
             }
         }
-        finishPrimGroup(g, m_options.bvhLeafSize);
+        finishPrimGroup(g, m_options.bvhLeafSize, kBruteForceMembers);
         return g;
     }
 
 public:
-    static void finishPrimGroup(PrimGroup& g, int leafSize) {
+    static void finishPrimGroup(PrimGroup& g, int leafSize, std::size_t bvhAbove) {
         g.runs.clear();
         for (std::uint32_t i = 0; i < g.size(); ++i) {
             if (i == 0 || g.skel[i] != g.skel[i - 1] || g.kernel[i] != g.kernel[i - 1])
@@ -362,7 +362,7 @@ public:
             else
                 g.runs.back().end = i + 1;
         }
-        if (g.size() > std::size_t(kBruteForceMembers))
+        if (g.size() > bvhAbove)
             g.bvh.build(g.boxes, leafSize);
         else
             g.bvh = Bvh();
@@ -527,7 +527,9 @@ private:
 
 }  // namespace
 
-void finishGroup(PrimGroup& g, int leafSize) { Compiler::finishPrimGroup(g, leafSize); }
+void finishGroup(PrimGroup& g, int leafSize, std::size_t bvhAbove) {
+    Compiler::finishPrimGroup(g, leafSize, bvhAbove);
+}
 
 }  // namespace detail
 

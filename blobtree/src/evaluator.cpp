@@ -223,8 +223,11 @@ Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* gra
 /// Sum over a run of point primitives with one kernel, for a chunk of frame points:
 /// the innermost loop of sampling, written so the compiler can vectorise it.
 template <typename KernelFn>
-void accumulatePointRun(const PrimGroup& g, const PrimGroup::Run& run, const Real* qx,
-                        const Real* qy, const Real* qz, std::size_t n, Real* acc, KernelFn K) {
+void accumulatePointRun(const PrimGroup& g, const PrimGroup::Run& run, const Real* __restrict qx,
+                        const Real* __restrict qy, const Real* __restrict qz, std::size_t n,
+                        Real* __restrict acc, KernelFn K) {
+    // Branch-free: u is clamped to the cut (keeping K finite) and the contribution masked, so
+    // that points outside the support add exactly 0.
     for (std::uint32_t m = run.begin; m < run.end; ++m) {
         const Vec3& c = g.points[g.skelIndex[m]];
         const Real cx = c.x(), cy = c.y(), cz = c.z();
@@ -232,8 +235,8 @@ void accumulatePointRun(const PrimGroup& g, const PrimGroup::Run& run, const Rea
         for (std::size_t i = 0; i < n; ++i) {
             Real dx = qx[i] - cx, dy = qy[i] - cy, dz = qz[i] - cz;
             Real u = (dx * dx + dy * dy + dz * dz) * invR2;
-            Real k = K(u < uCut ? u : uCut);
-            acc[i] += u < uCut ? s * k : Real(0);
+            Real w = u < uCut ? s : Real(0);
+            acc[i] += w * K(std::min(u, uCut));
         }
     }
 }
@@ -675,7 +678,9 @@ Tape specializeTape(const ProgramData& d, const Tape& t, const AABB& box, EvalSc
                 if (keep.empty()) {
                     result = constant(0);
                 } else {
-                    nt.prims.push_back(g.subset(keep, 4));
+                    // A specialised program serves batches in its box: brute force over its members
+                    // vectorises and beats a BVH walk per point up to a few thousand members.
+                    nt.prims.push_back(g.subset(keep, 2048));
                     result = reg(emit(Op::Prims, std::uint32_t(nt.prims.size() - 1), 0));
                 }
                 break;

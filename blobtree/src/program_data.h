@@ -70,8 +70,9 @@ struct PrimGroup {
     Real distanceSquared(std::uint32_t m, const Vec3& q, Vec3& closest) const;
     /// Conservative range of member m's skeleton distance over a frame box.
     Interval distanceRange(std::uint32_t m, const AABB& box) const;
-    /// A group with the members @p keep of this one (in order), its BVH rebuilt as needed.
-    PrimGroup subset(const std::vector<std::uint32_t>& keep, int leafSize) const;
+    /// A group with the members @p keep of this one (in order); with a BVH only if
+    /// @p bvhAbove members or more are kept (brute force over a small set is faster).
+    PrimGroup subset(const std::vector<std::uint32_t>& keep, std::size_t bvhAbove) const;
 };
 
 /// A call of a shared sub-program through an affine map (tape input -> sub-program input).
@@ -146,8 +147,9 @@ struct ProgramData {
     Real lipschitz = kInfinity;
 };
 
-/// Builds the runs and, for large groups, the BVH of a group whose members are filled in.
-void finishGroup(PrimGroup& g, int leafSize);
+/// Builds the runs and, for groups of more than @p bvhAbove members, the BVH of a group whose
+/// members are filled in.
+void finishGroup(PrimGroup& g, int leafSize, std::size_t bvhAbove);
 
 // ---------------------------------------------------------------------------------------------
 

@@ -1,0 +1,17 @@
+# Benchmarks: built with -DBLOBTREE_BUILD_BENCHMARKS=ON (scripts/bench.sh does this).
+set(BLOBTREE_BENCH_FLAGS "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}, ${CMAKE_BUILD_TYPE}: ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${CMAKE_BUILD_TYPE_UPPER}}")
+string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
+set(BLOBTREE_BENCH_FLAGS "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}}")
+if(BLOBTREE_NATIVE)
+    string(APPEND BLOBTREE_BENCH_FLAGS " -march=native")
+endif()
+
+add_executable(bench_eval bench_eval.cpp)
+target_link_libraries(bench_eval PRIVATE blobtree::tree blobtree_options)
+target_compile_definitions(bench_eval PRIVATE BLOBTREE_BENCH_FLAGS="${BLOBTREE_BENCH_FLAGS}")
+
+foreach(dir raymarch polygonize)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+        add_subdirectory(${dir})
+    endif()
+endforeach()

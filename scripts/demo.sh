@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# The main job: installs the dependencies, builds, and runs blobtree on the default example scene.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/install-deps.sh
+BUILD_DIR=${BUILD_DIR:-build} scripts/build.sh > /dev/null
+BUILD_DIR=${BUILD_DIR:-build}
+bin="$BUILD_DIR/apps/blobtree"
+scene=${1:-examples/scenes/default.json}
+out=${OUT_DIR:-out}
+mkdir -p "$out"
+"$bin" info "$scene" > "$out/info.json"
+points=${POINTS:-examples/scenes/default_points.csv}
+"$bin" eval "$scene" --points "$points" -o "$out/values.csv"
+echo "scene:      $scene"
+echo "info:       $out/info.json"
+echo "points:     $points"
+echo "values:     $out/values.csv"
