@@ -101,3 +101,21 @@ TEST_CASE("spectralNorm bounds |A v| / |v|", "[math]") {
         CHECK((A * v).norm() >= n * (1 - 1e-6));
     }
 }
+
+TEST_CASE("Interval products and powers with unbounded ends stay NaN-free", "[math][interval]") {
+    Interval all = Interval::entire();
+    Interval p = Interval(0, 1) * all;
+    CHECK(p.lo == -kInfinity);
+    CHECK(p.hi == kInfinity);
+    Interval z = Interval(0) * all;
+    CHECK(z.lo <= 0);
+    CHECK(z.hi >= 0);
+    CHECK(!std::isnan(z.lo));
+    CHECK(!std::isnan(z.hi));
+    Interval big = pow(Interval(-1e200, 1e200), 3);
+    CHECK(big.lo == -kInfinity);
+    CHECK(big.hi == kInfinity);
+    Interval even = pow(Interval(1e200, 1e201), 2);
+    CHECK(even.lo == std::numeric_limits<double>::max());
+    CHECK(even.hi == kInfinity);
+}

@@ -50,6 +50,29 @@ struct PolynomialTerm {
 ///   Ratioquadric: exponents[0..2] = p, q, r in (0, 1]
 ///                F = g_p(x^2) + g_q(y^2) + g_r(z^2) - 1, g_p(u) = u / (p + (1 - p) u)
 ///   Polynomial: terms                         F = sum c x^i y^j z^k
+///
+/// Parameters: radius, minor > 0 (minor is used by its magnitude), superquadric exponents
+/// e1, e2 > 0 (Barr 1981), ratioquadric exponents in (0, 1] (Blanc & Schlick 1996), polynomial
+/// exponents i, j, k >= 0 (negative ones count as 0). Superquadric powers are taken of |x|.
+///
+/// Gradients where F is not differentiable are finite and deterministic (never NaN):
+///   - cube: the normal of the first active face (+ side on the centre plane): a subgradient;
+///   - torus axis (rho = 0): (0, 0, 2z), the centre of the limiting gradients;
+///   - superellipsoid and supertoroid, with n = (|x|^(2/e2) + |y|^(2/e2))^(e2/2): the x (y)
+///     component is 0 where x = 0 (y = 0) and on the z axis, the x and y components are 0 on
+///     the supertoroid's core circle n = major, the z component is 0 at z = 0. That is the
+///     symmetric choice among the one-sided derivatives, and a subgradient where F is convex.
+///     Near those sets the derivatives are unbounded for exponents above 2: components grow
+///     large there and saturate at the largest finite Real.
+/// Values are double evaluations of the formulas, with n computed as m (1 + (q/m)^(2/e2))^(e2/2),
+/// m = max(|x|, |y|), q = min(|x|, |y|), which neither overflows nor underflows. Quadratic and
+/// polynomial forms overflow to inf, or to NaN for forms of mixed sign, only where their terms
+/// exceed the double range (|p| beyond about 1e154 for quadrics).
+///
+/// range() and gradientBound() hold for every point of the box, for the exact F and |grad F|
+/// as well as for the values value() and valueAndGradient() compute there; boxes may have
+/// infinite sides (the results then may have infinite ends). For an empty box range() is the
+/// whole line and gradientBound() is +inf.
 struct ImplicitShape {
     ShapeType type = ShapeType::Sphere;
     Vec3 center = Vec3::Zero();

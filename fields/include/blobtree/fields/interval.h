@@ -40,8 +40,13 @@ inline Interval operator-(const Interval& a, const Interval& b) {
     return widen(a.lo - b.hi, a.hi - b.lo);
 }
 inline Interval operator-(const Interval& a) { return Interval(-a.hi, -a.lo); }
+/// Endpoint product with 0 * inf = 0: an infinite endpoint stands for "unbounded", and the
+/// product of 0 with any real number is 0.
+inline Real endpointProduct(Real x, Real y) { return (x == 0 || y == 0) ? Real(0) : x * y; }
+
 inline Interval operator*(const Interval& a, const Interval& b) {
-    Real p0 = a.lo * b.lo, p1 = a.lo * b.hi, p2 = a.hi * b.lo, p3 = a.hi * b.hi;
+    Real p0 = endpointProduct(a.lo, b.lo), p1 = endpointProduct(a.lo, b.hi),
+         p2 = endpointProduct(a.hi, b.lo), p3 = endpointProduct(a.hi, b.hi);
     return widen(std::min({p0, p1, p2, p3}), std::max({p0, p1, p2, p3}));
 }
 /// Division; if @p b contains 0 the result is the whole real line.
@@ -79,15 +84,21 @@ inline Interval hull(const Interval& a, const Interval& b) {
 inline Interval pow(const Interval& a, int n) {
     if (n == 0) return Interval(1);
     if (n == 1) return a;
+    // std::pow is not correctly rounded: widen by a relative n + 1 ulps (infinite ends stay).
+    // An overflowed lower end is the largest finite number (the true value exceeds it).
+    auto down = [n](Real v) {
+        return std::isinf(v) ? (v > 0 ? std::numeric_limits<Real>::max() : v)
+                             : v - std::fabs(v) * gamma(n + 1);
+    };
+    auto up = [n](Real v) {
+        return std::isinf(v) ? (v < 0 ? -std::numeric_limits<Real>::max() : v)
+                             : v + std::fabs(v) * gamma(n + 1);
+    };
     if (n % 2 == 0) {
         Real l = a.mig(), h = a.mag();
-        Real pl = std::pow(l, n), ph = std::pow(h, n);
-        // std::pow is not correctly rounded: widen by a relative n ulps.
-        return Interval(std::max(Real(0), pl * (1 - gamma(n + 1))), ph * (1 + gamma(n + 1)));
+        return Interval(std::max(Real(0), down(std::pow(l, n))), up(std::pow(h, n)));
     }
-    Real pl = std::pow(a.lo, n), ph = std::pow(a.hi, n);
-    Real el = std::fabs(pl) * gamma(n + 1), eh = std::fabs(ph) * gamma(n + 1);
-    return Interval(pl - el, ph + eh);
+    return Interval(down(std::pow(a.lo, n)), up(std::pow(a.hi, n)));
 }
 /// e^x (monotone).
 inline Interval exp(const Interval& a) {

@@ -6,10 +6,16 @@
 /// to the cutoff threshold tau, and shifted down by K(a_c) inside so the field stays continuous:
 /// K_cut(a) = K(a) - K(a_c) for a < a_c, 0 beyond. The cut field differs from the ideal one by at
 /// most tau per primitive.
+///
+/// Sources of the formulas: Wyvill, McPheeters and Wyvill 1986 ("soft objects"); Blinn 1982
+/// ("blobby molecules"); Nishimura et al. 1985 ("metaballs"); (1 - a^2)^k is POV-Ray's blob for
+/// k = 2 (Murakami and Ichihara 1987) and Blender's metaball for k = 3.
 
 #include <blobtree/fields/interval.h>
 #include <blobtree/fields/math.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -19,8 +25,12 @@ enum class KernelType : std::uint8_t { Wyvill, Poly, Metaball, Blinn, InverseSqu
 
 /// A kernel as the user names it: type and parameters.
 struct KernelSpec {
+    /// Largest Poly exponent with polynomial coefficients (Kernel::polynomialCoefficients);
+    /// the scene loader rejects larger exponents.
+    static constexpr int kMaxPolyExponent = 16;
+
     KernelType type = KernelType::Wyvill;
-    int exponent = 3;       ///< Poly only: k >= 1 in (1 - a^2)^k
+    int exponent = 3;       ///< Poly only: k >= 1 in (1 - a^2)^k (k <= kMaxPolyExponent)
     Real blobbiness = 3;    ///< Blinn only: b > 0 in exp(-b a^2)
 
     static KernelSpec wyvill() { return {KernelType::Wyvill, 3, 3}; }
@@ -30,6 +40,7 @@ struct KernelSpec {
     static KernelSpec inverseSquare() { return {KernelType::InverseSquare, 3, 3}; }
 
     bool compact() const { return type != KernelType::Blinn && type != KernelType::InverseSquare; }
+    /// Same type and the same values of the parameters that type uses.
     bool operator==(const KernelSpec& o) const;
     bool operator!=(const KernelSpec& o) const { return !(*this == o); }
 };
@@ -37,13 +48,29 @@ struct KernelSpec {
 /// Scene name of a kernel type ("wyvill", "poly", "metaball", "blinn", "inverse_square").
 const char* kernelName(KernelType t);
 
+namespace detail {
+/// x^n for n >= 0 by repeated multiplication (n - 1 roundings; exponents are small).
+inline Real powInt(Real x, int n) {
+    Real r = 1;
+    for (int i = 0; i < n; ++i) r *= x;
+    return r;
+}
+}  // namespace detail
+
 /// A kernel ready to evaluate, with its cutoff resolved.
+///
+/// Evaluation functions take a >= 0 (or u = a^2 >= 0); a NaN argument gives NaN. Beyond the
+/// support (a >= aCut) value and derivatives are 0. The inverse square kernel is +inf at a = 0
+/// and its derivatives are -inf there.
 struct Kernel {
     KernelType type = KernelType::Wyvill;
     int exponent = 3;
     Real blobbiness = 3;
     Real aCut = 1;   ///< support in units of R: K = 0 for a >= aCut (1 for compact kernels)
-    Real shift = 0;  ///< K(aCut) of the uncut kernel, subtracted inside (0 for compact kernels)
+    /// K(aCut) of the uncut kernel, subtracted inside (0 for compact kernels). For the cut
+    /// kernels this is tau / |strength|, also when the kernel is identically 0 (aCut = 0), so
+    /// |strength| * shift is always the largest difference between the cut and the ideal field.
+    Real shift = 0;
 
     /// Resolve @p spec for a primitive of strength @p strength. @p threshold is tau > 0: a
     /// non-compact kernel is cut where |strength| K(a) = tau. If |strength| <= tau the
@@ -63,18 +90,185 @@ struct Kernel {
 
     /// Support radius in units of R.
     Real support() const { return aCut; }
-    /// max |K'(a)| over [0, aCut] (closed form; +inf for inverse square).
+    /// max |K'(a)| over [0, aCut] (closed form, rounded up; +inf for inverse square, 0 for an
+    /// identically zero kernel).
     Real lipschitz() const;
-    /// max |K'(a)| over [a0, a1] intersected with [0, aCut] (0 if they do not meet).
+    /// max |K'(a)| over [a0, a1] intersected with [0, aCut] (0 if they do not meet), rounded up.
+    /// At a = aCut the one-sided derivative from inside counts. For inverse square: 2 / a0^3
+    /// (+inf if a0 = 0).
     Real lipschitz(Real a0, Real a1) const;
-    /// Outward-rounded range of K over a in [a0, a1], 0 <= a0 <= a1.
+    /// Outward-rounded range of K over a in [a0, a1], 0 <= a0 <= a1: it contains both the exact
+    /// K(a) and value(a) as computed in floating point, for every a in [a0, a1].
     Interval range(Real a0, Real a1) const;
 
-    /// True for Poly and Wyvill: K is a polynomial in u = a^2 on [0, 1).
-    bool isPolynomial() const { return type == KernelType::Poly || type == KernelType::Wyvill; }
+    /// True for Poly and Wyvill: K is a polynomial in u = a^2 on [0, 1), and
+    /// polynomialCoefficients gives it. Poly exponents outside [1, KernelSpec::kMaxPolyExponent]
+    /// (which the scene loader rejects) count as not polynomial, so that a true result always
+    /// comes with coefficients.
+    bool isPolynomial() const {
+        return type == KernelType::Wyvill ||
+               (type == KernelType::Poly && exponent >= 1 &&
+                exponent <= KernelSpec::kMaxPolyExponent);
+    }
     /// Coefficients c[0..n) with K = sum c[i] u^i for u = a^2 < 1; @p c must hold 17 values.
-    /// @return n (degree in u plus one), or 0 if the kernel is not polynomial.
+    /// Poly: the binomial expansion of (1 - u)^k (exact integers), supported for
+    /// k <= KernelSpec::kMaxPolyExponent = 16; Wyvill: [1, -22/9, 17/9, -4/9].
+    /// @return n (degree in u plus one), or 0 if the kernel is not polynomial or k is out of
+    /// [1, 16].
     int polynomialCoefficients(Real* c) const;
 };
+
+// The evaluation functions run in the innermost loops of field evaluation: they are inline,
+// with one switch on the type and a support test each. Factored forms keep the values
+// accurate near the support boundary: Wyvill's polynomial is (1 - u)^2 (9 - 4u) / 9, and in
+// terms of a, 1 - a^2 = (1 - a)(1 + a) has no cancellation.
+
+inline Real Kernel::valueSq(Real u) const {
+    switch (type) {
+    case KernelType::Wyvill: {
+        if (u >= 1) return 0;
+        Real p = 1 - u;
+        return p * p * (9 - 4 * u) / 9;
+    }
+    case KernelType::Poly:
+        if (u >= 1) return 0;
+        return detail::powInt(1 - u, exponent);
+    case KernelType::Metaball: {
+        if (u <= Real(1) / 9) return 1 - 3 * u;
+        if (u >= 1) return 0;
+        Real q = 1 - std::sqrt(u);
+        return Real(1.5) * q * q;
+    }
+    case KernelType::Blinn:
+        if (u >= aCut * aCut) return 0;
+        return std::max(std::exp(-blobbiness * u) - shift, Real(0));
+    case KernelType::InverseSquare:
+        if (u >= aCut * aCut) return 0;
+        return u > 0 ? std::max(1 / u - shift, Real(0)) : kInfinity;
+    }
+    return 0;
+}
+
+inline Real Kernel::derivativeSq(Real u) const {
+    switch (type) {
+    case KernelType::Wyvill:
+        // d/du (1 - u)^2 (9 - 4u) / 9 = -2 (1 - u)(11 - 6u) / 9
+        if (u >= 1) return 0;
+        return -2 * (1 - u) * (11 - 6 * u) / 9;
+    case KernelType::Poly:
+        if (u >= 1) return 0;
+        return -exponent * detail::powInt(1 - u, exponent - 1);
+    case KernelType::Metaball:
+        if (u <= Real(1) / 9) return -3;
+        if (u >= 1) return 0;
+        {
+            Real a = std::sqrt(u);
+            return Real(-1.5) * (1 - a) / a;
+        }
+    case KernelType::Blinn:
+        if (u >= aCut * aCut) return 0;
+        return -blobbiness * std::exp(-blobbiness * u);
+    case KernelType::InverseSquare:
+        if (u >= aCut * aCut) return 0;
+        return u > 0 ? -(1 / u) / u : -kInfinity;
+    }
+    return 0;
+}
+
+inline Real Kernel::valueDerivativeSq(Real u, Real& dKdu) const {
+    switch (type) {
+    case KernelType::Wyvill: {
+        if (u >= 1) break;
+        Real p = 1 - u;
+        dKdu = -2 * p * (11 - 6 * u) / 9;
+        return p * p * (9 - 4 * u) / 9;
+    }
+    case KernelType::Poly: {
+        if (u >= 1) break;
+        Real p = 1 - u;
+        Real q = detail::powInt(p, exponent - 1);
+        dKdu = -exponent * q;
+        return q * p;
+    }
+    case KernelType::Metaball: {
+        if (u <= Real(1) / 9) {
+            dKdu = -3;
+            return 1 - 3 * u;
+        }
+        if (u >= 1) break;
+        Real a = std::sqrt(u);
+        Real q = 1 - a;
+        dKdu = Real(-1.5) * q / a;
+        return Real(1.5) * q * q;
+    }
+    case KernelType::Blinn: {
+        if (u >= aCut * aCut) break;
+        Real e = std::exp(-blobbiness * u);
+        dKdu = -blobbiness * e;
+        return std::max(e - shift, Real(0));
+    }
+    case KernelType::InverseSquare: {
+        if (u >= aCut * aCut) break;
+        if (!(u > 0)) {
+            dKdu = -kInfinity;
+            return kInfinity;
+        }
+        Real inv = 1 / u;
+        dKdu = -inv * inv;
+        return std::max(inv - shift, Real(0));
+    }
+    }
+    dKdu = 0;
+    return 0;
+}
+
+inline Real Kernel::value(Real a) const {
+    switch (type) {
+    case KernelType::Wyvill: {
+        if (a >= 1) return 0;
+        Real p = (1 - a) * (1 + a);
+        return p * p * (9 - 4 * (a * a)) / 9;
+    }
+    case KernelType::Poly:
+        if (a >= 1) return 0;
+        return detail::powInt((1 - a) * (1 + a), exponent);
+    case KernelType::Metaball: {
+        if (a <= Real(1) / 3) return 1 - 3 * (a * a);
+        if (a >= 1) return 0;
+        Real q = 1 - a;
+        return Real(1.5) * q * q;
+    }
+    case KernelType::Blinn:
+        if (a >= aCut) return 0;
+        return std::max(std::exp(-blobbiness * (a * a)) - shift, Real(0));
+    case KernelType::InverseSquare:
+        if (a >= aCut) return 0;
+        return a > 0 ? std::max((1 / a) / a - shift, Real(0)) : kInfinity;
+    }
+    return 0;
+}
+
+inline Real Kernel::derivative(Real a) const {
+    switch (type) {
+    case KernelType::Wyvill:
+        // dK/da = -4/9 a (1 - a^2)(11 - 6 a^2)
+        if (a >= 1) return 0;
+        return -4 * a * ((1 - a) * (1 + a)) * (11 - 6 * (a * a)) / 9;
+    case KernelType::Poly:
+        if (a >= 1) return 0;
+        return -2 * exponent * a * detail::powInt((1 - a) * (1 + a), exponent - 1);
+    case KernelType::Metaball:
+        if (a <= Real(1) / 3) return -6 * a;
+        if (a >= 1) return 0;
+        return -3 * (1 - a);
+    case KernelType::Blinn:
+        if (a >= aCut) return 0;
+        return -2 * blobbiness * a * std::exp(-blobbiness * (a * a));
+    case KernelType::InverseSquare:
+        if (a >= aCut) return 0;
+        return a > 0 ? -2 * (((1 / a) / a) / a) : -kInfinity;
+    }
+    return 0;
+}
 
 }  // namespace blobtree

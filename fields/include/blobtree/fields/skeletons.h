@@ -9,17 +9,27 @@
 ///   AABB bounds() const;                         // of the skeleton itself
 ///   Interval distanceRange(const AABB& box) const; // [min, max] of the distance over the box,
 ///                                                  // conservative (contains the true range)
+/// All lengths are in the units of the coordinates. Distances are computed as |p - q| from the
+/// closest point q, never from differences of squared lengths, so they stay accurate close to
+/// the skeleton. distanceRange contains both the exact distances and the distances as computed
+/// by distance(), for every point of the box; for an empty or unbounded box it is [0, +inf].
+/// On the medial axis (points with several closest points) closestPoint returns one of them,
+/// deterministically, and distanceGradient the direction from it.
 
 #include <blobtree/fields/aabb.h>
 #include <blobtree/fields/interval.h>
 #include <blobtree/fields/math.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <vector>
 
 namespace blobtree {
 
 enum class SkeletonType : std::uint8_t { Point, Segment, Triangle, Polygon, Circle, Box };
 
+/// Scene name of a skeleton type ("point", "segment", "triangle", "polygon", "circle", "box").
 const char* skeletonName(SkeletonType t);
 
 namespace detail {
@@ -39,6 +49,29 @@ Real maxDistanceAtCorners(const S& s, const AABB& box) {
     for (int i = 0; i < 8; ++i) m = std::max(m, s.distance(box.corner(i)));
     return nextUp(m * (1 + gamma(8)));
 }
+
+/// Unit vectors b1, b2 with (b1, b2, n) a right-handed orthonormal basis, for a unit @p n;
+/// continuous except where n.z changes sign. Duff et al., "Building an Orthonormal Basis,
+/// Revisited", JCGT 6(1), 2017.
+inline void orthonormalBasis(const Vec3& n, Vec3& b1, Vec3& b2) {
+    Real sign = std::copysign(Real(1), n.z());
+    Real a = -1 / (sign + n.z());
+    Real b = n.x() * n.y() * a;
+    b1 = Vec3(1 + sign * n.x() * n.x() * a, sign * b, -sign * n.x());
+    b2 = Vec3(b, sign + n.y() * n.y() * a, -n.y());
+}
+
+/// Squared distance from @p p to the closed segment [a, b] and the closest point; a
+/// zero-length segment is the point a. The closest point is the lerp (1 - t) a + t b, exact at
+/// the end points.
+inline Real segmentDistanceSquared(const Vec3& a, const Vec3& b, const Vec3& p, Vec3& closest) {
+    Vec3 ab = b - a;
+    Real len2 = ab.squaredNorm();
+    Real t = len2 > 0 ? (p - a).dot(ab) / len2 : 0;
+    t = std::min(std::max(t, Real(0)), Real(1));
+    closest = (1 - t) * a + t * b;
+    return (p - closest).squaredNorm();
+}
 }  // namespace detail
 
 struct PointSkeleton {
@@ -52,32 +85,124 @@ struct PointSkeleton {
     Vec3 closestPoint(const Vec3&) const { return center; }
     Vec3 distanceGradient(const Vec3& p) const;
     AABB bounds() const { return AABB(center, center); }
+    /// Exact up to rounding: [distance to the box, distance to its farthest corner].
     Interval distanceRange(const AABB& box) const;
 };
 
+/// The closed segment from a to b.
 struct SegmentSkeleton {
     Vec3 a, b;
 
-    Real distanceSquared(const Vec3& p, Vec3& closest) const;
-    Real distance(const Vec3& p) const;
-    Vec3 closestPoint(const Vec3& p) const;
+    Real distanceSquared(const Vec3& p, Vec3& closest) const {
+        return detail::segmentDistanceSquared(a, b, p, closest);
+    }
+    Real distance(const Vec3& p) const {
+        Vec3 q;
+        return std::sqrt(distanceSquared(p, q));
+    }
+    Vec3 closestPoint(const Vec3& p) const {
+        Vec3 q;
+        distanceSquared(p, q);
+        return q;
+    }
     Vec3 distanceGradient(const Vec3& p) const;
     AABB bounds() const;
     Interval distanceRange(const AABB& box) const;
 };
 
+/// The filled triangle abc. Degenerate (collinear) triangles are handled as the union of their
+/// edges.
 struct TriangleSkeleton {
     Vec3 a, b, c;
 
-    Real distanceSquared(const Vec3& p, Vec3& closest) const;
-    Real distance(const Vec3& p) const;
-    Vec3 closestPoint(const Vec3& p) const;
+    /// Ericson, Real-Time Collision Detection (2005), 5.1.5 "Closest point on triangle to
+    /// point": Voronoi regions of the vertices and edges tested by barycentric sign tests.
+    /// In the face region the closest point is the projection onto the plane (no barycentric
+    /// rounding in it). Divisions are guarded. A degenerate or near-degenerate triangle
+    /// (sin^2 of the angle at a below 64 u, i.e. thinner than ~1e-7 of its size) is handled as
+    /// its three edges, which is exact for a degenerate one and accurate to the sliver's width
+    /// otherwise.
+    Real distanceSquared(const Vec3& p, Vec3& closest) const {
+        Vec3 ab = b - a, ac = c - a, ap = p - a;
+        // A degenerate or near-degenerate triangle (sin^2 of the angle at a below 64 u, where
+        // the cross product and the region tests are dominated by rounding) is its edges
+        Vec3 n = ab.cross(ac);
+        Real n2 = n.squaredNorm();
+        if (!(n2 > 64 * kMachineEpsilon * (ab.squaredNorm() * ac.squaredNorm())))
+            return boundaryDistanceSquared(p, closest);
+        // Vertex region of a
+        Real d1 = ab.dot(ap), d2 = ac.dot(ap);
+        if (d1 <= 0 && d2 <= 0) {
+            closest = a;
+            return ap.squaredNorm();
+        }
+        // Vertex region of b
+        Vec3 bp = p - b;
+        Real d3 = ab.dot(bp), d4 = ac.dot(bp);
+        if (d3 >= 0 && d4 <= d3) {
+            closest = b;
+            return bp.squaredNorm();
+        }
+        // Edge region of ab
+        Real vc = d1 * d4 - d3 * d2;
+        if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+            Real den = d1 - d3;
+            Real t = den > 0 ? d1 / den : 0;
+            closest = a + t * ab;
+            return (p - closest).squaredNorm();
+        }
+        // Vertex region of c
+        Vec3 cp = p - c;
+        Real d5 = ab.dot(cp), d6 = ac.dot(cp);
+        if (d6 >= 0 && d5 <= d6) {
+            closest = c;
+            return cp.squaredNorm();
+        }
+        // Edge region of ac
+        Real vb = d5 * d2 - d1 * d6;
+        if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+            Real den = d2 - d6;
+            Real t = den > 0 ? d2 / den : 0;
+            closest = a + t * ac;
+            return (p - closest).squaredNorm();
+        }
+        // Edge region of bc
+        Real va = d3 * d6 - d5 * d4;
+        Real e43 = d4 - d3, e56 = d5 - d6;
+        if (va <= 0 && e43 >= 0 && e56 >= 0) {
+            Real den = e43 + e56;
+            Real t = den > 0 ? e43 / den : 0;
+            closest = b + t * (c - b);
+            return (p - closest).squaredNorm();
+        }
+        // Face region: project p onto the plane. If rounding contradicts the region tests,
+        // the nearest edge is correct up to rounding.
+        if (va >= 0 && vb >= 0 && vc >= 0) {
+            closest = p - (n.dot(ap) / n2) * n;
+            return (p - closest).squaredNorm();
+        }
+        return boundaryDistanceSquared(p, closest);
+    }
+    Real distance(const Vec3& p) const {
+        Vec3 q;
+        return std::sqrt(distanceSquared(p, q));
+    }
+    Vec3 closestPoint(const Vec3& p) const {
+        Vec3 q;
+        distanceSquared(p, q);
+        return q;
+    }
     Vec3 distanceGradient(const Vec3& p) const;
     AABB bounds() const;
+    /// [max(box-to-bounds distance, box-to-plane distance, Lipschitz bound), max over corners].
     Interval distanceRange(const AABB& box) const;
+    /// Squared distance to the boundary (the three edges) and the closest boundary point.
+    Real boundaryDistanceSquared(const Vec3& p, Vec3& closest) const;
 };
 
 /// A filled, simple, planar polygon (n >= 3 vertices, not necessarily convex).
+/// The distance is |height above the plane| where p projects inside the polygon, else the
+/// distance to the nearest edge.
 struct PolygonSkeleton {
     std::vector<Vec3> vertices;
     Vec3 normal = Vec3::UnitZ();  ///< unit normal of the polygon's plane (set by make())
@@ -85,14 +210,27 @@ struct PolygonSkeleton {
     bool convex = false;
 
     /// Builds the plane frame from the vertices (Newell's normal). The caller validates first.
+    /// The normal follows the vertex order counter-clockwise (right-hand rule), u x v = normal,
+    /// and @c convex is true if every turn is to the same side.
     static PolygonSkeleton make(std::vector<Vec3> vertices);
 
     Real distanceSquared(const Vec3& p, Vec3& closest) const;
-    Real distance(const Vec3& p) const;
-    Vec3 closestPoint(const Vec3& p) const;
+    Real distance(const Vec3& p) const {
+        Vec3 q;
+        return std::sqrt(distanceSquared(p, q));
+    }
+    Vec3 closestPoint(const Vec3& p) const {
+        Vec3 q;
+        distanceSquared(p, q);
+        return q;
+    }
     Vec3 distanceGradient(const Vec3& p) const;
     AABB bounds() const;
+    /// Corner maximum if convex, Lipschitz bound otherwise; lower end from the bounds and the
+    /// Lipschitz bound.
     Interval distanceRange(const AABB& box) const;
+    /// True if @p p projects into the polygon (crossing-number test in the (u, v) plane).
+    bool projectsInside(const Vec3& p) const;
 };
 
 /// The circle curve of radius @c radius about @c center in the plane normal to @c normal.
@@ -101,10 +239,37 @@ struct CircleSkeleton {
     Vec3 normal = Vec3::UnitZ();  ///< unit
     Real radius = 1;
 
-    Real distanceSquared(const Vec3& p, Vec3& closest) const;
-    Real distance(const Vec3& p) const;
-    Vec3 closestPoint(const Vec3& p) const;
+    /// On the axis every point of the circle is closest; the one returned is
+    /// center + radius * b1, b1 from detail::orthonormalBasis(normal).
+    Real distanceSquared(const Vec3& p, Vec3& closest) const {
+        // Split p - center into height along the normal and in-plane part. Near the axis the
+        // first subtraction leaves a normal component of rounding size that would tilt the
+        // direction; a second Gram-Schmidt pass removes it ("twice is enough").
+        Vec3 w = p - center;
+        Vec3 inPlane = w - normal.dot(w) * normal;
+        inPlane -= normal.dot(inPlane) * normal;
+        Real r = inPlane.norm();
+        Vec3 dir;
+        if (r > 0) {
+            dir = inPlane / r;
+        } else {
+            Vec3 b2;
+            detail::orthonormalBasis(normal, dir, b2);
+        }
+        closest = center + radius * dir;
+        return (p - closest).squaredNorm();
+    }
+    Real distance(const Vec3& p) const {
+        Vec3 q;
+        return std::sqrt(distanceSquared(p, q));
+    }
+    Vec3 closestPoint(const Vec3& p) const {
+        Vec3 q;
+        distanceSquared(p, q);
+        return q;
+    }
     Vec3 distanceGradient(const Vec3& p) const;
+    /// Exact box of the circle (half extent radius * sqrt(1 - n_i^2) on axis i), rounded out.
     AABB bounds() const;
     Interval distanceRange(const AABB& box) const;
 };
@@ -117,10 +282,11 @@ struct BoxSkeleton {
         closest = p.cwiseMax(lo).cwiseMin(hi);
         return (p - closest).squaredNorm();
     }
-    Real distance(const Vec3& p) const;
+    Real distance(const Vec3& p) const { return (p - closestPoint(p)).norm(); }
     Vec3 closestPoint(const Vec3& p) const { return p.cwiseMax(lo).cwiseMin(hi); }
     Vec3 distanceGradient(const Vec3& p) const;
     AABB bounds() const { return AABB(lo, hi); }
+    /// [box-box distance, max over the corners of the query box].
     Interval distanceRange(const AABB& box) const;
 };
 
