@@ -127,6 +127,7 @@ public:
         for (Tape& t : tapes) data.tapes.push_back(std::make_shared<const Tape>(std::move(t)));
         data.instances = std::make_shared<const std::vector<Instance>>(std::move(m_instances));
         const AABB& nominal = m_info[tree.id()].nominal;
+        data.extent = nominal;
         data.scale = (nominal.isFinite() && nominal.diagonal() > 0) ? nominal.diagonal() : 1;
         return data;
     }
@@ -539,6 +540,7 @@ void finishGroup(PrimGroup& g, int leafSize, std::size_t bvhAbove) {
 const FieldParams& Program::params() const { return m_data->params; }
 const AABB& Program::bounds() const { return m_data->bounds; }
 const AABB& Program::support() const { return m_data->support; }
+const AABB& Program::extent() const { return m_data->extent; }
 Real Program::scale() const { return m_data->scale; }
 Real Program::lipschitz() const { return m_data->lipschitz; }
 

@@ -781,6 +781,7 @@ Program specialize(const Program& program, const AABB& box) {
     data->instances = src.instances;
     data->bounds = src.bounds;
     data->support = src.support;
+    data->extent = src.extent;
     data->scale = src.scale;
     data->lipschitz = src.lipschitz;
     return Program(data);

@@ -142,7 +142,7 @@ struct ProgramData {
     /// Tape 0 is the root. Sub-program tapes are shared (not copied) by specialised programs.
     std::vector<std::shared_ptr<const Tape>> tapes;
     std::shared_ptr<const std::vector<Instance>> instances;
-    AABB bounds, support;
+    AABB bounds, support, extent;
     Real scale = 1;
     Real lipschitz = kInfinity;
 };

@@ -63,7 +63,11 @@ public:
     /// non-compact kernels), or 1 if there is none. Tolerances and finite-difference steps
     /// scale with it.
     Real scale() const;
-    /// Upper bound of |grad f| over bounds() (+inf if unbounded there).
+    /// Box holding every skeleton inflated by its R and every bounded implicit shape: where the
+    /// scene's modelled features are (scale() is its diagonal). Empty if there are none.
+    const AABB& extent() const;
+    /// Upper bound of |grad f| over all space where the field has compact support, else over
+    /// bounds() (+inf if neither is bounded).
     Real lipschitz() const;
     ProgramStats stats() const;
 

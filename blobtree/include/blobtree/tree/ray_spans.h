@@ -1,0 +1,64 @@
+#pragma once
+/// @file ray_spans.h
+/// The field along a ray as a piecewise polynomial, for exact ray intersection.
+///
+/// Along the ray o + t d the squared distance to a point is quadratic in t, so a kernel that is a
+/// polynomial in d^2 (`poly`, `wyvill`) makes each primitive's contribution a polynomial in t
+/// between the entry and exit of its support. The supports the ray crosses (found through the
+/// program's BVHs) split the ray into spans with a fixed active set; on each span the field is
+/// one polynomial, returned here in the local variable s = t - t0 for accuracy.
+
+#include <blobtree/tree/program.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace blobtree {
+
+/// f(t) - iso = sum c[i] (t - t0)^i on [t0, t1].
+struct PolynomialSpan {
+    static constexpr int kMaxDegree = 32;
+    Real t0 = 0, t1 = 0;
+    int degree = 0;
+    Real c[kMaxDegree + 1] = {};
+    int active = 0;  ///< primitives contributing on the span
+};
+
+/// True if the exact path applies: the program is a sum (through transforms) of point
+/// primitives with polynomial kernels, and no other node.
+bool isPiecewisePolynomial(const Program& program);
+
+/// Spans of a ray, front to back. Holds per-thread scratch; reuse it across rays.
+class RaySpans {
+public:
+    explicit RaySpans(const Program& program);
+
+    /// Starts a ray over [tMin, tMax]. The program must satisfy isPiecewisePolynomial.
+    void begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax);
+    /// The next span with at least one active primitive; false when the ray is done.
+    bool next(PolynomialSpan& span);
+    /// Supports the current ray crosses.
+    std::size_t crossings() const { return m_entries.size(); }
+
+private:
+    struct Entry {
+        Real te, tx;
+        std::uint32_t group, member;
+        Vec3 w0;  ///< frame origin minus the skeleton point
+        Vec3 d;   ///< frame direction
+    };
+    struct Event {
+        Real t;
+        std::uint32_t entry;
+        bool enter;
+    };
+    Program m_program;
+    std::vector<Entry> m_entries;
+    std::vector<Event> m_events;
+    std::vector<std::uint32_t> m_active;
+    std::vector<std::uint32_t> m_slot;  // position of an entry in m_active
+    std::size_t m_next = 0;
+    Real m_tMax = 0;
+};
+
+}  // namespace blobtree
