@@ -1,1 +1,7 @@
-# module scene
+# module scene: JSON scene files <-> Tree, camera, lights, image settings, material
+find_package(nlohmann_json 3 REQUIRED)
+
+blobtree_add_module(scene
+    SOURCES src/scene_reader.cpp src/scene_writer.cpp src/scene_common.cpp
+            src/json_document.cpp src/file_util.cpp
+    DEPS blobtree::tree nlohmann_json::nlohmann_json)

@@ -15,7 +15,9 @@ function(blobtree_add_test module)
                          PROPERTIES ENVIRONMENT "BLOBTREE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
 
-foreach(dir fields tree raymarch scene apps polygonize)
+set(BLOBTREE_TEST_MODULES "fields;tree;raymarch;scene;apps;polygonize" CACHE STRING
+    "Test directories under tests/ to build")
+foreach(dir ${BLOBTREE_TEST_MODULES})
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
         add_subdirectory(${dir})
     endif()

@@ -325,8 +325,9 @@ Tree primitive(const Primitive& p) {
     }
     Primitive q = p;
     if (q.skeletonType() == SkeletonType::Circle) {
+        // Normalise, but leave an already unit normal bit for bit as given (exact round trips)
         CircleSkeleton& c = std::get<CircleSkeleton>(q.skeleton);
-        c.normal.normalize();
+        if (std::fabs(c.normal.squaredNorm() - 1) > 8 * kMachineEpsilon) c.normal.normalize();
     }
     if (q.skeletonType() == SkeletonType::Polygon) {
         q.skeleton = PolygonSkeleton::make(std::get<PolygonSkeleton>(q.skeleton).vertices);

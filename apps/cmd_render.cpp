@@ -1,0 +1,97 @@
+/// `blobtree render SCENE -o FILE.png`: a shaded image of the isosurface.
+
+#include <blobtree/raymarch/render.h>
+
+#include <cstdio>
+#include <memory>
+#include <thread>
+
+#include "cli_common.h"
+#include "render_settings.h"
+
+namespace blobtree::cli {
+
+namespace {
+
+struct RenderOptions {
+    std::string scene;
+    std::string output;
+    int width = 0, height = 0;  // 0: from the scene
+    int threads = 0;
+    int samples = 1;
+    bool quiet = false;
+    bool noShadows = false;
+};
+
+int runRender(const RenderOptions& opt) {
+    Scene scene = loadSceneArgument(opt.scene);
+    int width = opt.width > 0 ? opt.width : scene.image.width;
+    int height = opt.height > 0 ? opt.height : scene.image.height;
+    if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
+        throw InputError("--width and --height must be between 1 and 16384");
+    if (opt.threads < 0) throw InputError("--threads must be >= 0");
+    if (opt.samples < 1 || opt.samples > 16) throw InputError("--samples must be between 1 and 16");
+    // Refuse an unwritable output before the work starts
+    {
+        std::string probe = opt.output + ".tmp";
+        std::FILE* f = std::fopen(probe.c_str(), "wb");
+        if (!f) throw InputError(opt.output + ": cannot write this file");
+        std::fclose(f);
+        std::remove(probe.c_str());
+    }
+    Program program = compileScene(scene, opt.scene);
+    RenderSettings rs = renderSettingsFor(scene, program, width, height);
+    rs.threads = opt.threads;
+    rs.samples = opt.samples;
+    rs.shadows = !opt.noShadows;
+    if (!opt.quiet) {
+        rs.progress = [](double f) {
+            int pct = int(f * 100);
+            static int last = -1;
+            if (pct == last) return;
+            last = pct;
+            int bars = pct / 4;
+            std::fprintf(stderr, "\rrender [%.*s%*s] %3d%%", bars, "#########################",
+                         25 - bars, "", pct);
+            if (pct == 100) std::fprintf(stderr, "\n");
+            std::fflush(stderr);
+        };
+    }
+    RenderStats stats;
+    Image img;
+    try {
+        img = render(program, rs, &stats);
+    } catch (const std::invalid_argument& e) {
+        throw InputError(displayName(opt.scene) + ": " + e.what());
+    }
+    try {
+        writePng(img, opt.output);
+    } catch (const std::runtime_error& e) {
+        throw InputError(e.what());
+    }
+    if (!opt.quiet)
+        std::fprintf(stderr, "render: %dx%d, %zu rays, %.3f s -> %s\n", width, height, stats.rays,
+                     stats.seconds, opt.output.c_str());
+    return kExitOk;
+}
+
+}  // namespace
+
+void addRenderCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
+    auto opt = std::make_shared<RenderOptions>();
+    CLI::App* sub = parent.add_subcommand("render", "Render the isosurface to a PNG image");
+    sub->footer("Camera, lights, material and image size come from the scene (defaults: a camera "
+                "framing the solid, one light over the camera's shoulder). The image is written "
+                "only on success.");
+    sub->add_option("scene", opt->scene, "Scene file (JSON); - reads standard input")->required();
+    sub->add_option("-o,--output", opt->output, "Output PNG file")->required();
+    sub->add_option("--width", opt->width, "Image width in pixels (default: the scene's)");
+    sub->add_option("--height", opt->height, "Image height in pixels (default: the scene's)");
+    sub->add_option("--threads", opt->threads, "Threads (default 0: all cores)");
+    sub->add_option("--samples", opt->samples, "Samples per pixel along each axis (1..16)");
+    sub->add_flag("--no-shadows", opt->noShadows, "No shadow rays");
+    sub->add_flag("--quiet,-q", opt->quiet, "No progress on standard error");
+    commands.push_back(Subcommand{sub, [opt] { return runRender(*opt); }});
+}
+
+}  // namespace blobtree::cli

@@ -1,0 +1,487 @@
+// The `blobtree` command line, run as a separate process: exit statuses, one-line errors,
+// nothing written on refused input, and the info and eval subcommands.
+
+#include <blobtree/scene/scene.h>
+#include <blobtree/tree/program.h>
+#include <dirent.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <charconv>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "scene/bad_cases.h"
+
+using namespace blobtree;
+
+namespace {
+
+/// A fresh directory under /tmp, removed with its files at the end of the test.
+class TempDir {
+  public:
+    TempDir() {
+        std::string pattern = "/tmp/blobtree_cli_XXXXXX";
+        REQUIRE(::mkdtemp(pattern.data()));
+        m_path = pattern;
+    }
+    ~TempDir() { std::system(("rm -rf '" + m_path + "'").c_str()); }
+    std::string file(const std::string& name) const { return m_path + "/" + name; }
+    const std::string& path() const { return m_path; }
+    void write(const std::string& name, const std::string& text) const {
+        std::ofstream(file(name), std::ios::binary) << text;
+    }
+    std::vector<std::string> entries() const {
+        std::vector<std::string> names;
+        if (DIR* d = ::opendir(m_path.c_str())) {
+            while (dirent* e = ::readdir(d)) {
+                std::string n = e->d_name;
+                if (n != "." && n != "..") names.push_back(n);
+            }
+            ::closedir(d);
+        }
+        std::sort(names.begin(), names.end());
+        return names;
+    }
+
+  private:
+    std::string m_path;
+};
+
+struct Result {
+    int status = -1;
+    std::string out;
+    std::string err;
+};
+
+std::string readFile(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+bool exists(const std::string& path) {
+    struct stat st {};
+    return ::stat(path.c_str(), &st) == 0;
+}
+
+/// Runs `blobtree ARGS` in @p dir with @p input on standard input.
+Result run(const TempDir& dir, const std::string& args, const std::string& input = "") {
+    std::string in = dir.path() + "/.stdin", out = dir.path() + "/.stdout",
+                err = dir.path() + "/.stderr";
+    std::ofstream(in, std::ios::binary) << input;
+    std::string cmd = "cd '" + dir.path() + "' && '" BLOBTREE_EXE "' " + args + " < '" + in +
+                      "' > '" + out + "' 2> '" + err + "'";
+    int raw = std::system(cmd.c_str());
+    Result r;
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    r.out = readFile(out);
+    r.err = readFile(err);
+    std::remove(in.c_str());
+    std::remove(out.c_str());
+    std::remove(err.c_str());
+    return r;
+}
+
+/// Exactly one line on standard error.
+bool oneLine(const std::string& err) {
+    return !err.empty() && err.back() == '\n' && err.find('\n') == err.size() - 1;
+}
+
+const char* kSmooth = R"({"root": {"type": "sum", "children": [
+    {"type": "point", "center": [0, 0, 0], "radius": 1.5},
+    {"type": "segment", "a": [0.5, 0, 0], "b": [1.5, 0.5, 0], "radius": 1.2, "kernel": "poly", "exponent": 4},
+    {"type": "point", "center": [0.2, 0.8, 0.3], "radius": 1.0, "kernel": "blinn", "blobbiness": 2}
+]}})";
+
+std::vector<std::vector<double>> parseCsv(const std::string& text, std::string& header) {
+    std::vector<std::vector<double>> rows;
+    std::istringstream in(text);
+    std::string line;
+    std::getline(in, header);
+    while (std::getline(in, line)) {
+        std::vector<double> row;
+        std::size_t start = 0;
+        while (true) {
+            std::size_t comma = line.find(',', start);
+            std::string field =
+                line.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+            double v = 0;
+            std::from_chars(field.data(), field.data() + field.size(), v);
+            row.push_back(v);
+            if (comma == std::string::npos) break;
+            start = comma + 1;
+        }
+        rows.push_back(row);
+    }
+    return rows;
+}
+
+struct BadScene {
+    const char* name;
+    const char* text;
+    const char* path;
+};
+
+#define BLOBTREE_BAD_SCENE_ENTRY(name, text, path, reason) BadScene{name, text, path},
+const BadScene kBadScenes[] = {BLOBTREE_BAD_SCENES(BLOBTREE_BAD_SCENE_ENTRY)};
+
+}  // namespace
+
+TEST_CASE("cli: every bad scene exits 2 with one line and writes nothing", "[cli][bad]") {
+    for (const BadScene& bad : kBadScenes) {
+        DYNAMIC_SECTION(bad.name) {
+            TempDir dir;
+            dir.write("bad.json", bad.text);
+            dir.write("pts.csv", "0,0,0\n");
+            Result r = run(dir, "eval bad.json --points pts.csv -o out.csv");
+            INFO("stderr: " << r.err);
+            CHECK(r.status == 2);
+            CHECK(oneLine(r.err));
+            std::string expected = std::string("blobtree: bad.json: ") + bad.path;
+            CHECK(r.err.rfind(expected, 0) == 0);
+            CHECK(r.out.empty());
+            CHECK(!exists(dir.file("out.csv")));
+            CHECK(dir.entries() == std::vector<std::string>{"bad.json", "pts.csv"});
+
+            Result info = run(dir, "info bad.json");
+            CHECK(info.status == 2);
+            CHECK(oneLine(info.err));
+            CHECK(info.out.empty());
+        }
+    }
+}
+
+TEST_CASE("cli: a scene expanding beyond the primitive limit exits 2", "[cli][bad]") {
+    std::string defs = R"("l0": {"type": "point", "center": [0,0,0], "radius": 1})";
+    for (int i = 1; i <= 40; ++i) {
+        std::string prev = "\"l" + std::to_string(i - 1) + "\"";
+        defs += ", \"l" + std::to_string(i) +
+                "\": {\"type\": \"sum\", \"children\": [{\"type\": \"ref\", \"name\": " + prev +
+                "}, {\"type\": \"ref\", \"name\": " + prev + "}]}";
+    }
+    TempDir dir;
+    dir.write("big.json",
+              "{\"definitions\": {" + defs + R"(}, "root": {"type": "ref", "name": "l40"}})");
+    Result r = run(dir, "info big.json");
+    CHECK(r.status == 2);
+    CHECK(oneLine(r.err));
+    CHECK(r.err.find("big.json: definitions.l27: expands to more than 100000000 leaves") !=
+          std::string::npos);
+}
+
+TEST_CASE("cli: an existing output file survives refused input", "[cli][bad]") {
+    TempDir dir;
+    dir.write("good.json", kSmooth);
+    dir.write("bad.json", R"({"root": {"type": "point", "center": [0,0,0], "radius": -1}})");
+    dir.write("out.csv", "keep me\n");
+    dir.write("pts.csv", "0,0,0\n1,2\n");
+    CHECK(run(dir, "eval bad.json --points pts.csv -o out.csv").status == 2);
+    CHECK(run(dir, "eval good.json --points pts.csv -o out.csv").status == 2);
+    CHECK(readFile(dir.file("out.csv")) == "keep me\n");
+    CHECK(dir.entries() == std::vector<std::string>{"bad.json", "good.json", "out.csv", "pts.csv"});
+}
+
+TEST_CASE("cli: malformed points are refused with FILE:LINE", "[cli][eval]") {
+    struct Case {
+        const char* csv;
+        const char* where;
+        const char* what;
+    };
+    const Case cases[] = {
+        {"0,0,0\n1,2\n", "pts.csv:2: ", "expected 3 comma-separated numbers"},
+        {"x,y,z\n0,0,0\n\n1,2,3,4\n", "pts.csv:4: ", "got 4 fields"},
+        {"0,0,0\n1,abc,3\n", "pts.csv:2: ", "field 2 is not a number: \"abc\""},
+        {"1,2,3\n4,5,inf\n", "pts.csv:2: ", "field 3 is not finite"},
+        {"nan,0,0\n", "pts.csv:1: ", "field 1 is not finite"},
+        {"1,2,1e999\n", "pts.csv:1: ", "field 3 is not a number"},
+        {"x,y,z\nx,y,z\n", "pts.csv:2: ", "field 1 is not a number"},
+        {"0x10,0,0\n", "pts.csv:1: ", "field 1 is not a number"},
+        {"1,,3\n", "pts.csv:1: ", "field 2 is not a number"},
+        {"1,2,3,\n", "pts.csv:1: ", "got 4 fields"},
+    };
+    for (const Case& c : cases) {
+        DYNAMIC_SECTION(c.csv) {
+            TempDir dir;
+            dir.write("s.json", kSmooth);
+            dir.write("pts.csv", c.csv);
+            Result r = run(dir, "eval s.json --points pts.csv -o out.csv");
+            INFO("stderr: " << r.err);
+            CHECK(r.status == 2);
+            CHECK(oneLine(r.err));
+            CHECK(r.err.rfind(std::string("blobtree: ") + c.where, 0) == 0);
+            CHECK(r.err.find(c.what) != std::string::npos);
+            CHECK(!exists(dir.file("out.csv")));
+        }
+    }
+}
+
+TEST_CASE("cli: eval writes the field and the analytic gradient with 17 digits", "[cli][eval]") {
+    TempDir dir;
+    dir.write("s.json", kSmooth);
+    std::mt19937_64 rng(42);
+    std::uniform_real_distribution<double> u(-2, 2);
+    std::vector<Vec3> points;
+    std::string csv = "x,y,z\r\n";
+    for (int i = 0; i < 200; ++i) {
+        Vec3 p(u(rng), u(rng), u(rng));
+        points.push_back(p);
+        char line[128];
+        std::snprintf(line, sizeof line, "%.17g, %.17g ,%.17g\r\n", p.x(), p.y(), p.z());
+        csv += line;
+        if (i % 50 == 0) csv += "\n  \n";
+    }
+    dir.write("pts.csv", csv);
+    Result r = run(dir, "eval s.json --points pts.csv -o out.csv");
+    REQUIRE(r.status == 0);
+    CHECK(r.err.empty());
+    CHECK(r.out.empty());
+    std::string header;
+    std::vector<std::vector<double>> rows = parseCsv(readFile(dir.file("out.csv")), header);
+    CHECK(header == "value,gx,gy,gz");
+    REQUIRE(rows.size() == points.size());
+    Scene scene = parseScene(kSmooth, "s.json");
+    Evaluator ev(compile(scene.root, scene.params));
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        Vec3 g;
+        Real v = ev.valueAndGradient(points[i], g);
+        REQUIRE(rows[i].size() == 4);
+        CHECK(rows[i][0] == v);  // 17 significant digits read back exactly
+        CHECK(rows[i][1] == g.x());
+        CHECK(rows[i][2] == g.y());
+        CHECK(rows[i][3] == g.z());
+    }
+    CHECK(dir.entries() == std::vector<std::string>{"out.csv", "pts.csv", "s.json"});
+}
+
+TEST_CASE("cli: central differences agree with the analytic gradient", "[cli][eval]") {
+    TempDir dir;
+    dir.write("s.json", kSmooth);
+    std::string csv;
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int i = 0; i < 100; ++i) {
+        char line[128];
+        std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g\n", u(rng), u(rng), u(rng));
+        csv += line;
+    }
+    dir.write("pts.csv", csv);
+    Result a = run(dir, "eval s.json --points pts.csv");
+    Result c = run(dir, "eval s.json --points pts.csv --gradient central");
+    REQUIRE(a.status == 0);
+    REQUIRE(c.status == 0);
+    std::string ha, hc;
+    std::vector<std::vector<double>> ra = parseCsv(a.out, ha), rc = parseCsv(c.out, hc);
+    REQUIRE(ra.size() == 100);
+    REQUIRE(rc.size() == 100);
+    int compared = 0;
+    for (std::size_t i = 0; i < ra.size(); ++i) {
+        CHECK(ra[i][0] == rc[i][0]);
+        Vec3 ga(ra[i][1], ra[i][2], ra[i][3]), gc(rc[i][1], rc[i][2], rc[i][3]);
+        if (ga.norm() < 1e-3) continue;
+        ++compared;
+        CHECK((ga - gc).norm() <= 1e-7 * ga.norm());
+    }
+    CHECK(compared > 50);
+}
+
+TEST_CASE("cli: points and the scene from standard input", "[cli][eval]") {
+    TempDir dir;
+    dir.write("s.json", kSmooth);
+    dir.write("pts.csv", "0,0,0\n");
+    Result fromStdin = run(dir, "eval s.json --points -", "0,0,0\n1,0,0\n");
+    REQUIRE(fromStdin.status == 0);
+    std::string header;
+    CHECK(parseCsv(fromStdin.out, header).size() == 2);
+    Result sceneStdin = run(dir, "eval - --points pts.csv", kSmooth);
+    REQUIRE(sceneStdin.status == 0);
+    CHECK(parseCsv(sceneStdin.out, header).size() == 1);
+    Result both = run(dir, "eval - --points -", kSmooth);
+    CHECK(both.status == 2);
+    CHECK(oneLine(both.err));
+    Result badStdin = run(dir, "info -", "{\"root\": 3}");
+    CHECK(badStdin.status == 2);
+    CHECK(badStdin.err.rfind("blobtree: <stdin>: root: must be a node object", 0) == 0);
+    Result emptyPoints = run(dir, "eval s.json --points -", "");
+    CHECK(emptyPoints.status == 0);
+    CHECK(emptyPoints.out == "value,gx,gy,gz\n");
+}
+
+TEST_CASE("cli: an unwritable output path exits 2", "[cli][eval]") {
+    TempDir dir;
+    dir.write("s.json", kSmooth);
+    dir.write("pts.csv", "0,0,0\n");
+    Result r = run(dir, "eval s.json --points pts.csv -o no/such/dir/out.csv");
+    CHECK(r.status == 2);
+    CHECK(oneLine(r.err));
+    CHECK(r.err.find("cannot write no/such/dir/out.csv") != std::string::npos);
+    ::mkdir(dir.file("adir").c_str(), 0755);
+    Result d = run(dir, "eval s.json --points pts.csv -o adir");
+    CHECK(d.status == 2);
+    CHECK(d.err.find("is a directory") != std::string::npos);
+}
+
+TEST_CASE("cli: usage errors exit 2 with one line", "[cli]") {
+    TempDir dir;
+    dir.write("s.json", kSmooth);
+    dir.write("pts.csv", "0,0,0\n");
+    for (const char* args :
+         {"", "frobnicate s.json", "eval s.json", "eval", "info", "info s.json --bogus",
+          "eval s.json --points pts.csv --gradient sideways", "info s.json extra",
+          "eval s.json --points"}) {
+        DYNAMIC_SECTION("args: " << args) {
+            Result r = run(dir, args);
+            INFO("stderr: " << r.err);
+            CHECK(r.status == 2);
+            CHECK(oneLine(r.err));
+            CHECK(r.err.rfind("blobtree: ", 0) == 0);
+        }
+    }
+    Result missing = run(dir, "info missing.json");
+    CHECK(missing.status == 2);
+    CHECK(oneLine(missing.err));
+    CHECK(missing.err.rfind("blobtree: missing.json: cannot open", 0) == 0);
+    Result missingPoints = run(dir, "eval s.json --points nope.csv");
+    CHECK(missingPoints.status == 2);
+    CHECK(missingPoints.err.rfind("blobtree: nope.csv: cannot open", 0) == 0);
+}
+
+TEST_CASE("cli: --help on every subcommand", "[cli]") {
+    TempDir dir;
+    for (const char* args : {"--help", "info --help", "eval --help", "eval -h"}) {
+        Result r = run(dir, args);
+        INFO(args);
+        CHECK(r.status == 0);
+        CHECK(r.out.find("Usage") != std::string::npos);
+    }
+    CHECK(run(dir, "eval --help").out.find("--gradient") != std::string::npos);
+    CHECK(run(dir, "--version").status == 0);
+}
+
+TEST_CASE("cli: info reports counts, depth, bounds and program sizes", "[cli][info]") {
+    TempDir dir;
+    dir.write(
+        "s.json",
+        R"({"iso": 0.4, "definitions": {"arm": {"type": "segment", "a": [0,0,0], "b": [1,0,0], "radius": 0.5}},
+      "root": {"type": "sum", "children": [
+        {"type": "point", "center": [0,0,0], "radius": 1},
+        {"type": "ref", "name": "arm"},
+        {"type": "transform", "translate": [0,2,0], "child": {"type": "ref", "name": "arm"}}]}})");
+    Result r = run(dir, "info s.json");
+    REQUIRE(r.status == 0);
+    CHECK(r.err.empty());
+    nlohmann::json j = nlohmann::json::parse(r.out);
+    CHECK(j["counts"]["point"] == 1);
+    CHECK(j["counts"]["segment"] == 2);
+    CHECK(j["counts"]["sum"] == 1);
+    CHECK(j["counts"]["transform"] == 1);
+    CHECK(j["nodes"]["unique"] == 4);
+    CHECK(j["nodes"]["expanded"] == 5);
+    CHECK(j["nodes"]["shared"] == 1);
+    CHECK(j["depth"] == 3);
+    CHECK(j["definitions"] == 1);
+    CHECK(j["iso"] == 0.4);
+    CHECK(j["cutoff"] == 1e-6);
+    // The solid lies within the supports: x in [-1, 1.5], y in [-1, 2.5]
+    REQUIRE(j["bounds"].is_object());
+    CHECK(j["bounds"]["min"][0].get<double>() <= -0.5);
+    CHECK(j["bounds"]["min"][0].get<double>() >= -1.01);
+    CHECK(j["bounds"]["max"][1].get<double>() >= 2.2);
+    CHECK(j["bounds"]["max"][1].get<double>() <= 2.51);
+    CHECK(j["lipschitz"].is_number());
+    CHECK(j["lipschitz"].get<double>() > 0);
+    CHECK(j["scale"].get<double>() > 0);
+    CHECK(j["program"]["primitives"].get<int>() >= 2);
+    CHECK(j["program"]["tapes"].get<int>() >= 1);
+    CHECK(j["program"].contains("clauses"));
+    CHECK(j["program"].contains("instances"));
+}
+
+TEST_CASE("cli: info writes null for the infinite sides of the bounds", "[cli][info]") {
+    TempDir dir;
+    dir.write("c.json", R"({"root": {"type": "cylinder", "radius": 1}})");
+    Result r = run(dir, "info c.json");
+    REQUIRE(r.status == 0);
+    nlohmann::json j = nlohmann::json::parse(r.out);
+    CHECK(j["counts"]["cylinder"] == 1);
+    INFO(r.out);
+    // The cylinder is infinite along z
+    REQUIRE(j["bounds"].is_object());
+    CHECK(j["bounds"]["min"][2].is_null());
+    CHECK(j["bounds"]["max"][2].is_null());
+}
+
+TEST_CASE("cli: info and eval on a 10^5-deep chain", "[cli][deep]") {
+    TempDir dir;
+    std::string text = R"({"root": )";
+    const int n = 100000;
+    for (int i = 0; i < n; ++i)
+        text += R"({"type": "transform", "translate": [0.00001, 0, 0], "child": )";
+    text += R"({"type": "point", "center": [0, 0, 0], "radius": 0.5})" + std::string(n, '}') + "}";
+    dir.write("deep.json", text);
+    Result info = run(dir, "info deep.json");
+    REQUIRE(info.status == 0);
+    nlohmann::json j = nlohmann::json::parse(info.out);
+    CHECK(j["depth"] == n + 1);
+    Result ev = run(dir, "eval deep.json --points -", "1,0,0\n");
+    REQUIRE(ev.status == 0);
+    std::string header;
+    std::vector<std::vector<double>> rows = parseCsv(ev.out, header);
+    REQUIRE(rows.size() == 1);
+    CHECK(rows[0][0] == Approx(1).margin(1e-6));
+}
+
+TEST_CASE("cli: every example scene passes info", "[cli][info]") {
+    TempDir dir;
+    for (const char* name : {"default", "molecule", "figure", "bracket"}) {
+        std::string path =
+            std::string(BLOBTREE_TEST_SOURCE_DIR) + "/examples/scenes/" + name + ".json";
+        Result r = run(dir, "info '" + path + "'");
+        INFO(name << ": " << r.err);
+        CHECK(r.status == 0);
+        CHECK(nlohmann::json::parse(r.out)["nodes"]["unique"].get<int>() > 5);
+    }
+}
+
+#ifdef BLOBTREE_EXAMPLE_DIR
+TEST_CASE("examples: the programs write the committed scenes", "[cli][examples]") {
+    for (const char* name : {"molecule", "figure", "bracket"}) {
+        INFO(name);
+        TempDir dir;
+        std::string out = dir.file(std::string(name) + ".json");
+        std::string cmd = std::string("'" BLOBTREE_EXAMPLE_DIR "/example_") + name + "' '" + out +
+                          "' > '" + dir.file("log.txt") + "'";
+        REQUIRE(std::system(cmd.c_str()) == 0);
+        CHECK(readFile(dir.file("log.txt")).find("bounds of the solid") != std::string::npos);
+        Scene written = loadScene(out);
+        Scene committed =
+            loadScene(std::string(BLOBTREE_TEST_SOURCE_DIR) + "/examples/scenes/" + name + ".json");
+        TreeInfo a = describe(written.root), b = describe(committed.root);
+        CHECK(a.uniqueNodes == b.uniqueNodes);
+        CHECK(a.counts == b.counts);
+        // The same field, up to the last bits that another compiler or flags may change
+        Program pa = compile(written.root, written.params);
+        Program pb = compile(committed.root, committed.params);
+        Evaluator ea(pa), eb(pb);
+        std::mt19937_64 rng(5);
+        AABB box = pb.bounds();
+        REQUIRE(box.isFinite());
+        for (int i = 0; i < 500; ++i) {
+            Vec3 p;
+            for (int k = 0; k < 3; ++k) {
+                p[k] = std::uniform_real_distribution<double>(box.lo[k], box.hi[k])(rng);
+            }
+            Real va = ea.value(p), vb = eb.value(p);
+            CHECK(std::fabs(va - vb) <= 1e-12 * (1 + std::fabs(vb)));
+        }
+    }
+}
+#endif
