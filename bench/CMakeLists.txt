@@ -1,5 +1,4 @@
 # Benchmarks: built with -DBLOBTREE_BUILD_BENCHMARKS=ON (scripts/bench.sh does this).
-set(BLOBTREE_BENCH_FLAGS "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}, ${CMAKE_BUILD_TYPE}: ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${CMAKE_BUILD_TYPE_UPPER}}")
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
 set(BLOBTREE_BENCH_FLAGS "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION} ${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_bt}}")
 if(BLOBTREE_NATIVE)
@@ -15,3 +14,7 @@ foreach(dir raymarch polygonize)
         add_subdirectory(${dir})
     endif()
 endforeach()
+
+add_executable(bench_povray bench_povray.cpp)
+target_link_libraries(bench_povray PRIVATE blobtree::raymarch blobtree_options)
+target_compile_definitions(bench_povray PRIVATE BLOBTREE_BENCH_FLAGS="${BLOBTREE_BENCH_FLAGS}")

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The main job: installs the dependencies, builds, and runs blobtree on the default example scene.
+# The main job: installs the dependencies, builds, and runs blobtree on the default example scene:
+# its description (info), field values at points (eval) and a rendered image (render).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
@@ -12,7 +13,9 @@ mkdir -p "$out"
 "$bin" info "$scene" > "$out/info.json"
 points=${POINTS:-examples/scenes/default_points.csv}
 "$bin" eval "$scene" --points "$points" -o "$out/values.csv"
+"$bin" render "$scene" -o "$out/render.png" --quiet
 echo "scene:      $scene"
 echo "info:       $out/info.json"
 echo "points:     $points"
 echo "values:     $out/values.csv"
+echo "image:      $out/render.png"

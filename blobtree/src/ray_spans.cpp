@@ -53,24 +53,26 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
     const detail::ProgramData& pd = m_program.data();
     const detail::Tape& tape = *pd.tapes[0];
     m_entries.clear();
-    m_events.clear();
     m_active.clear();
     m_next = 0;
-    m_tMax = tMax;
+    m_t = tMin;
     for (std::uint32_t gi = 0; gi < tape.prims.size(); ++gi) {
         const detail::PrimGroup& g = tape.prims[gi];
         Vec3 og = g.frame == 0 ? o : tape.frames[g.frame].localFromTape.apply(o);
         Vec3 dg = g.frame == 0 ? d : Vec3(tape.frames[g.frame].localFromTape.A * d);
         Vec3 invD = dg.cwiseInverse();
-        Real a = dg.squaredNorm();
+        const Real a = dg.squaredNorm(), invA = 1 / a;
         auto consider = [&](std::uint32_t m) {
-            // Support interval: |og + t dg - c|^2 < R^2 uCut.
+            // Support interval: |w + t dg|^2 < R^2 uCut, w = og - c. The ends need no great
+            // accuracy: a polynomial kernel vanishes to order k at its support's edge.
             Vec3 w = og - g.points[g.skelIndex[m]];
             Real r2 = g.uCut[m] / g.invR2[m];
-            Real t0, t1;
-            if (solveQuadratic(a, 2 * w.dot(dg), w.squaredNorm() - r2, t0, t1) < 2) return;
-            t0 = std::max(t0, tMin);
-            t1 = std::min(t1, tMax);
+            Real hb = w.dot(dg);                       // half of b
+            Real disc = hb * hb - a * (w.squaredNorm() - r2);  // quarter discriminant
+            if (!(disc > 0)) return;
+            Real root = std::sqrt(disc);
+            Real t0 = std::max((-hb - root) * invA, tMin);
+            Real t1 = std::min((-hb + root) * invA, tMax);
             if (!(t0 < t1)) return;
             m_entries.push_back(Entry{t0, t1, gi, m, w, dg});
         };
@@ -98,36 +100,43 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
             n = stack[--sp];
         }
     }
-    for (std::uint32_t i = 0; i < m_entries.size(); ++i) {
-        m_events.push_back({m_entries[i].te, i, true});
-        m_events.push_back({m_entries[i].tx, i, false});
+    // Sort by entry time (insertion sort: a ray crosses few supports)
+    auto byEntry = [](const Entry& x, const Entry& y) { return x.te < y.te; };
+    if (m_entries.size() <= 32) {
+        for (std::size_t i = 1; i < m_entries.size(); ++i) {
+            Entry e = m_entries[i];
+            std::size_t j = i;
+            for (; j > 0 && byEntry(e, m_entries[j - 1]); --j) m_entries[j] = m_entries[j - 1];
+            m_entries[j] = e;
+        }
+    } else {
+        std::sort(m_entries.begin(), m_entries.end(), byEntry);
     }
-    std::sort(m_events.begin(), m_events.end(), [](const Event& x, const Event& y) {
-        return x.t < y.t || (x.t == y.t && x.enter < y.enter);  // exits first at ties
-    });
-    m_slot.assign(m_entries.size(), 0);
 }
 
 bool RaySpans::next(PolynomialSpan& span) {
     const detail::ProgramData& pd = m_program.data();
     const detail::Tape& tape = *pd.tapes[0];
-    while (m_next < m_events.size()) {
-        // Apply every event at this t
-        Real t = m_events[m_next].t;
-        while (m_next < m_events.size() && m_events[m_next].t == t) {
-            const Event& e = m_events[m_next++];
-            if (e.enter) {
-                m_slot[e.entry] = std::uint32_t(m_active.size());
-                m_active.push_back(e.entry);
-            } else {
-                std::uint32_t s = m_slot[e.entry];
-                m_active[s] = m_active.back();
-                m_slot[m_active[s]] = s;
+    for (;;) {
+        // Enter every support that starts at the current t; leave those that ended
+        if (m_active.empty()) {
+            if (m_next >= m_entries.size()) return false;
+            m_t = std::max(m_t, m_entries[m_next].te);
+        }
+        while (m_next < m_entries.size() && m_entries[m_next].te <= m_t) m_active.push_back(std::uint32_t(m_next++));
+        for (std::size_t i = 0; i < m_active.size();) {
+            if (m_entries[m_active[i]].tx <= m_t) {
+                m_active[i] = m_active.back();
                 m_active.pop_back();
+            } else {
+                ++i;
             }
         }
-        if (m_active.empty() || m_next >= m_events.size()) continue;
-        Real t1 = m_events[m_next].t;
+        if (m_active.empty()) continue;
+        // The span ends at the next entry or exit
+        Real t = m_t, t1 = m_next < m_entries.size() ? m_entries[m_next].te : kInfinity;
+        for (std::uint32_t ei : m_active) t1 = std::min(t1, m_entries[ei].tx);
+        m_t = t1;
         if (!(t1 > t)) continue;
         // Sum the active primitives' polynomials in s = t' - t
         span.t0 = t;
@@ -135,8 +144,7 @@ bool RaySpans::next(PolynomialSpan& span) {
         span.degree = 0;
         span.active = int(m_active.size());
         std::fill(span.c, span.c + PolynomialSpan::kMaxDegree + 1, Real(0));
-        for (std::uint32_t ei : m_active) {
-            const Entry& en = m_entries[ei];
+        for (std::uint32_t ei : m_active) {            const Entry& en = m_entries[ei];
             const detail::PrimGroup& g = tape.prims[en.group];
             const Kernel& k = g.kernels[g.kernel[en.member]];
             Real kc[17];

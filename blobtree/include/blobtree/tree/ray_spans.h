@@ -47,18 +47,11 @@ private:
         Vec3 w0;  ///< frame origin minus the skeleton point
         Vec3 d;   ///< frame direction
     };
-    struct Event {
-        Real t;
-        std::uint32_t entry;
-        bool enter;
-    };
     Program m_program;
-    std::vector<Entry> m_entries;
-    std::vector<Event> m_events;
-    std::vector<std::uint32_t> m_active;
-    std::vector<std::uint32_t> m_slot;  // position of an entry in m_active
-    std::size_t m_next = 0;
-    Real m_tMax = 0;
+    std::vector<Entry> m_entries;         ///< sorted by entry time te
+    std::vector<std::uint32_t> m_active;  ///< entries whose support holds the current t
+    std::size_t m_next = 0;               ///< next entry to enter
+    Real m_t = 0;                         ///< start of the next span
 };
 
 }  // namespace blobtree

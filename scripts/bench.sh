@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Builds the benchmarks (Release) and runs them; tables go to standard output.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/install-deps.sh
+BUILD_DIR=${BUILD_DIR:-build-bench}
+cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DBLOBTREE_BUILD_BENCHMARKS=ON \
+    -DBLOBTREE_BUILD_TESTS=OFF > /dev/null
+cmake --build "$BUILD_DIR" -j "$(nproc)" > /dev/null
+"$BUILD_DIR/bench/bench_eval"
+if command -v povray > /dev/null; then
+    "$BUILD_DIR/bench/bench_povray"
+else
+    echo "(povray not installed: apt-get install povray for the POV-Ray comparison)"
+    "$BUILD_DIR/bench/bench_povray" --no-povray
+fi
