@@ -795,6 +795,11 @@ Evaluator::Evaluator(const Program& program)
     if (!program.valid()) throw std::invalid_argument("Evaluator: empty program");
 }
 Evaluator::~Evaluator() = default;
+
+void Evaluator::setProgram(const Program& program) {
+    if (!program.valid()) throw std::invalid_argument("Evaluator: empty program");
+    m_program = program;
+}
 Evaluator::Evaluator(Evaluator&&) noexcept = default;
 Evaluator& Evaluator::operator=(Evaluator&&) noexcept = default;
 

@@ -96,6 +96,8 @@ public:
     Evaluator& operator=(Evaluator&&) noexcept;
 
     const Program& program() const { return m_program; }
+    /// Evaluates @p program from now on, keeping the scratch (no reallocation).
+    void setProgram(const Program& program);
 
     Real value(const Vec3& p);
     /// Value and analytic gradient.

@@ -1,0 +1,209 @@
+#pragma once
+/// @file polynomial.h
+/// Real roots of univariate real polynomials: Horner's rule with an error bound, closed-form
+/// cubic and quartic, Laguerre's method with deflation and polishing, Sturm sequences, and a
+/// safeguarded Newton–bisection.
+///
+/// A polynomial of degree n is the coefficient array c[0..n] with p(x) = sum_i c[i] x^i
+/// (lowest degree first). Root lists are sorted ascending.
+
+#include <blobtree/fields/math.h>
+#include <blobtree/raymarch/small_vector.h>
+
+#include <cmath>
+#include <utility>
+
+namespace blobtree {
+
+/// Degree up to which the root finders work without heap allocation.
+constexpr int kPolynomialInlineDegree = 24;
+
+/// A value computed by Horner's rule and a bound on its rounding error.
+struct HornerValue {
+    Real value = 0;
+    Real errorBound = 0;  ///< |computed - exact p(x)| <= errorBound (x taken as exact)
+};
+
+/// p(x) by Horner's rule with Higham's running error bound (N. J. Higham, "Accuracy and
+/// Stability of Numerical Algorithms", 2nd ed., 2002, Algorithm 5.1).
+inline HornerValue evaluatePolynomialWithBound(const Real* c, int n, Real x) {
+    Real y = c[n];
+    Real mu = 0.5 * std::fabs(y);
+    Real ax = std::fabs(x);
+    for (int i = n - 1; i >= 0; --i) {
+        y = x * y + c[i];
+        mu = ax * mu + std::fabs(y);
+    }
+    // The bound is u (2 mu - |y|); a factor (1 + 4u) covers the rounding of mu itself
+    return HornerValue{y, kMachineEpsilon * (1 + 4 * kMachineEpsilon) * (2 * mu - std::fabs(y))};
+}
+
+/// p(x) by Horner's rule.
+inline Real evaluatePolynomial(const Real* c, int n, Real x) {
+    Real y = c[n];
+    for (int i = n - 1; i >= 0; --i) y = x * y + c[i];
+    return y;
+}
+
+/// p(x) and p'(x) by Horner's rule.
+inline void evaluatePolynomialAndDerivative(const Real* c, int n, Real x, Real& p, Real& dp) {
+    p = c[n];
+    dp = 0;
+    for (int i = n - 1; i >= 0; --i) {
+        dp = x * dp + p;
+        p = x * p + c[i];
+    }
+}
+
+/// Real roots of c[0] + c[1] x + c[2] x^2 + c[3] x^3 (Cardano's formula for one real root,
+/// Viète's trigonometric form for three), each polished by Newton's method on the cubic.
+/// Degenerate leading coefficients fall back to lower degree.
+/// @return the number of real roots, with a double root reported twice.
+int solveCubic(const Real c[4], Real roots[3]);
+
+/// Real roots of the quartic c[0..4] by Ferrari's method: the depressed quartic is split
+/// into two quadratics through the largest root of its resolvent cubic. Every root is then
+/// polished by Newton's method on the original quartic. A pair that the closed form reports
+/// as complex with a tiny imaginary part is reported as a real double root only if the
+/// quartic vanishes there within its Horner error bound (see isNumericalRoot), so
+/// near-tangent complex pairs are not turned into false hits.
+/// @return the number of real roots (0..4), sorted.
+int solveQuartic(const Real c[5], Real roots[4]);
+
+/// True if @p x is a root of p within rounding: |p(x)| <= 2 * (Horner error bound at x).
+inline bool isNumericalRoot(const Real* c, int n, Real x) {
+    HornerValue h = evaluatePolynomialWithBound(c, n, x);
+    return std::fabs(h.value) <= 2 * h.errorBound;
+}
+
+/// Real roots by Laguerre's method (E. Laguerre 1880; global convergence for real-rooted
+/// polynomials, cubic near simple roots; see Kahan 1967 and Press et al., Numerical Recipes,
+/// ch. 9.5 for the method; this is an independent implementation). Each root is found from
+/// the deflated polynomial, starting at 0 (smallest roots first, for stable forward
+/// deflation), and polished on the ORIGINAL polynomial. Iterations stop when |p(x)| falls
+/// below the running Horner error bound (complex arithmetic), not at a fixed tolerance such
+/// as the float-era EPSS = 1e-7. A converged z counts as real only if a real root of the
+/// deflated polynomial is verified next to Re z (Newton from Re z, then a sign change or a
+/// zero within rounding, within max(2 |Im z|, the root's rounding uncertainty)); that root,
+/// not Re z, is deflated as a linear factor, otherwise z and its conjugate as a real
+/// quadratic factor. At the end a complex pair x +- iy is reported as a real double root
+/// only if p vanishes at x within its Horner error bound (no test on the size of y, unlike
+/// the |Im| <= 2e-6 |Re| of Numerical Recipes in C, which turns near-tangent complex pairs
+/// into false double roots in double), and every real root must be a root of the original
+/// p within rounding or a sign change of it.
+/// @param roots room for n values. @return the number of real roots (with multiplicity).
+int realRootsLaguerre(const Real* c, int n, Real* roots);
+
+/// All n complex roots (re[i], im[i]) by Laguerre's method with deflation and polishing;
+/// conjugate pairs are adjacent. @return the number of roots found (n unless the iteration
+/// failed, which has not been observed).
+int complexRootsLaguerre(const Real* c, int n, Real* re, Real* im);
+
+/// Cauchy's bound: every root satisfies |x| <= 1 + max_i |c[i] / c[n]|.
+Real cauchyRootBound(const Real* c, int n);
+
+/// Precision of the Sturm sequence's coefficients and evaluation. The remainders of
+/// polynomials with roots spread over many orders of magnitude lose digits: on degree 2-10
+/// polynomials with roots in 1e-8..1e8 the counts lost 7% of the separated roots in double
+/// and 0.1% in long double, none in __float128 (software arithmetic, several times slower).
+/// Long double is enough for well-scaled low-degree polynomials such as the torus quartic
+/// after its origin shift.
+enum class SturmPrecision {
+    Extended,  ///< long double (64-bit significand on x86-64)
+    Quad       ///< __float128 (113-bit significand)
+};
+
+/// A Sturm sequence p0 = p, p1 = p', p_{k+1} = -rem(p_{k-1}, p_k) (Sturm 1829), built and
+/// evaluated in the scalar type S. The number of distinct real roots in (a, b] is
+/// V(a) - V(b), V the number of sign changes. Remainder coefficients below their own
+/// rounding-error estimate are treated as zero, so the sequence ends at the numerical gcd
+/// (multiple roots count once).
+template <typename S>
+class BasicSturmSequence {
+  public:
+    using Scalar = S;
+
+    BasicSturmSequence() = default;
+    BasicSturmSequence(const Real* c, int n);
+
+    /// Number of sign changes of the sequence at x (zeros skipped; x may be +-inf).
+    int signChanges(Real x) const;
+    /// Number of distinct real roots in (a, b].
+    int countRoots(Real a, Real b) const { return signChanges(a) - signChanges(b); }
+    int size() const { return static_cast<int>(degree_.size()); }
+
+  private:
+    SmallVector<S, (kPolynomialInlineDegree + 1) * (kPolynomialInlineDegree + 2) / 2> coef_;
+    SmallVector<int, kPolynomialInlineDegree + 2> offset_, degree_;
+};
+
+extern template class BasicSturmSequence<long double>;
+extern template class BasicSturmSequence<__float128>;
+using SturmSequence = BasicSturmSequence<__float128>;
+
+/// Distinct real roots in (lo, hi] by Sturm sequence isolation (bisection on root counts,
+/// geometric splits across orders of magnitude) and refinement to float64 accuracy by
+/// safeguarded Newton–bisection on p itself. A sign change of p between two evaluation
+/// points is always a root (even where rounding made a count wrong); counts only decide
+/// where to keep splitting, and a root that p does not cross (a multiple root) is reported
+/// only if p vanishes there within its Horner error bound; roots with p zero within rounding
+/// between them are merged. lo and hi may be infinite.
+/// @param roots room for n values. @return the number of roots.
+int realRootsSturm(const Real* c, int n, Real lo, Real hi, Real* roots,
+                   SturmPrecision precision = SturmPrecision::Quad);
+
+/// Safeguarded Newton–bisection (the scheme of pbrt-v4's NewtonBisection): finds a root of f
+/// in [x0, x1] given f(x0) = f0 and f(x1) = f1 of opposite signs; @p f(x, fx, dfx) computes
+/// the value and derivative. A Newton step that leaves the bracket is replaced by bisection.
+/// Two consecutive steps that do not halve the bracket force a bisection step (Newton
+/// converges only linearly far from a root of a high-degree polynomial). Stops when f(x) = 0,
+/// the bracket is narrower than @p xEps, or a Newton step is shorter than @p xEps; xEps = 0
+/// iterates until the bracket holds adjacent doubles or the step vanishes.
+template <typename F>
+Real newtonBisection(Real x0, Real x1, Real f0, Real f1, F&& f, Real xEps = 0) {
+    if (f0 == 0) return x0;
+    if (f1 == 0) return x1;
+    bool startIsNegative = f0 < 0;
+    // Start from the secant (regula falsi) point
+    Real x = x0 + (x1 - x0) * (f0 / (f0 - f1));
+    Real width = x1 - x0;
+    int slow = 0;
+    for (int iter = 0; iter < 300; ++iter) {
+        if (!(x0 < x && x < x1) || slow >= 2) {
+            x = 0.5 * (x0 + x1);
+            slow = 0;
+        }
+        Real fx = 0, dfx = 0;
+        f(x, fx, dfx);
+        if (fx == 0) return x;
+        // Shrink the bracket
+        if (startIsNegative == (fx < 0)) {
+            x0 = x;
+            f0 = fx;
+        } else {
+            x1 = x;
+            f1 = fx;
+        }
+        Real mid = 0.5 * (x0 + x1);
+        if (x1 - x0 <= xEps || !(mid > x0 && mid < x1))
+            return std::fabs(f0) <= std::fabs(f1) ? x0 : x1;
+        if (x1 - x0 > 0.5 * width) {
+            ++slow;
+        } else {
+            slow = 0;
+            width = x1 - x0;
+        }
+        // Newton step from x; a step below resolution means convergence
+        if (dfx == 0 || !std::isfinite(dfx)) {
+            x = mid;
+            continue;
+        }
+        Real step = fx / dfx;
+        Real xn = x - step;
+        if (xn == x || std::fabs(step) <= xEps) return x;
+        x = xn;
+    }
+    return x;
+}
+
+}  // namespace blobtree

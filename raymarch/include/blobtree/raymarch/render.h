@@ -1,0 +1,80 @@
+#pragma once
+/// @file render.h
+/// Pinhole camera, point and directional lights, Lambert + Blinn-Phong shading with hard
+/// shadows (any-hit queries), optional supersampling, tiles rendered in parallel (TBB).
+
+#include <blobtree/raymarch/blob_intersector.h>
+#include <blobtree/raymarch/ray.h>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace blobtree {
+
+/// A pinhole camera. fovDeg is the vertical field of view; the horizontal one follows from the
+/// image's aspect ratio.
+struct PinholeCamera {
+    Vec3 eye = Vec3(0, 0, 6);
+    Vec3 target = Vec3::Zero();
+    Vec3 up = Vec3::UnitY();
+    Real fovDeg = 40;
+
+    /// The primary ray through image position (x, y) in pixels (x right, y down; pixel
+    /// centres at half-integers) of a width x height image. Direction not normalised.
+    Ray ray(Real x, Real y, int width, int height) const;
+};
+
+struct RenderLight {
+    enum class Type : std::uint8_t { Point, Directional } type = Type::Point;
+    Vec3 position = Vec3(5, 5, 5);   ///< Point
+    Vec3 direction = Vec3(-1, -1, -1);  ///< Directional: the direction the light travels
+    Real intensity = 1;
+    Vec3 color = Vec3::Ones();
+};
+
+struct RenderMaterial {
+    Vec3 color = Vec3(0.8, 0.3, 0.2);
+    Real ambient = 0.1;
+    Real specular = 0.3;
+    Real shininess = 40;
+};
+
+struct RenderSettings {
+    int width = 640, height = 480;
+    int samples = 1;          ///< samples per pixel along each axis (samples^2 per pixel)
+    int threads = 0;          ///< 0: all cores
+    bool shadows = true;
+    Vec3 background = Vec3(0.12, 0.13, 0.16);
+    PinholeCamera camera;
+    std::vector<RenderLight> lights;  ///< empty: one light above and behind the camera
+    RenderMaterial material;
+    IntersectOptions intersect;
+    /// Called with the fraction done (0..1), from rendering threads, serialised.
+    std::function<void(double)> progress;
+};
+
+/// An RGB image, linear floats, row-major from the top.
+struct Image {
+    int width = 0, height = 0;
+    std::vector<float> rgb;
+    Vec3 pixel(int x, int y) const {
+        const float* p = &rgb[3 * (std::size_t(y) * width + x)];
+        return Vec3(p[0], p[1], p[2]);
+    }
+};
+
+struct RenderStats {
+    std::size_t rays = 0, primaryHits = 0, shadowRays = 0, evaluations = 0;
+    double seconds = 0;
+};
+
+/// Renders @p program. Throws std::invalid_argument for a degenerate camera or image size.
+Image render(const Program& program, const RenderSettings& settings, RenderStats* stats = nullptr);
+
+/// Writes @p image as an 8-bit sRGB PNG. The file appears complete or not at all (written to
+/// a temporary name in the same directory, then renamed). Throws std::runtime_error.
+void writePng(const Image& image, const std::string& path);
+
+}  // namespace blobtree

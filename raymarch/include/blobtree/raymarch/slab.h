@@ -1,0 +1,89 @@
+#pragma once
+/// @file slab.h
+/// Ray–box slab test (Kay & Kajiya 1986) in the robust form of Williams, Barrus, Morley &
+/// Shirley, "An Efficient and Robust Ray-Box Intersection Algorithm", JGT 10(1), 2005:
+/// the near and far planes of each slab are chosen by the sign bit of the precomputed inverse
+/// direction, so -0 is handled like a negative direction.
+///
+/// Conventions (the box is closed):
+/// - A direction component of +0 or -0 gives an inverse of +inf or -inf. The slab is then
+///   (-inf, +inf) if the origin is strictly inside it, empty if strictly outside, and if the
+///   origin lies exactly on one of its planes, (b - o) * inv = 0 * inf = NaN and the slab is
+///   ignored (NaN-safe comparisons as in pbrt-v4: `t0 = tNear > t0 ? tNear : t0`); the ray,
+///   which then runs inside the plane of a face, counts as inside that slab.
+/// - Denormal components are ordinary non-zero numbers; their inverse may overflow to inf,
+///   which gives the same answer as the zero case except on the plane, where 0 * inf = NaN
+///   is ignored the same way.
+/// - tFar is multiplied by 1 + 2 gamma(3) (Ize, "Robust BVH Ray Traversal", JCGT 2(2),
+///   2013), or by 1 - 2 gamma(3) if it is negative, so that rounding can only enlarge the
+///   reported interval.
+/// - A ray with a NaN or infinite component in its origin or direction, a NaN box or NaN
+///   tMin/tMax never hits. (An infinite direction component has inverse 0 and would give the
+///   meaningless slab [0, 0] whether or not the origin is inside it.)
+/// - Result: the overlap [t0, t1] of the ray's box interval with the closed [tMin, tMax]; an
+///   overlap that would start beyond the largest double (t0 = +inf, or t1 = -inf) is a miss.
+/// - An origin on the boundary is inside the (closed) box: moving inward it hits with
+///   t0 = tMin; moving outward it gives the one-point overlap [tMin, tMin] when tMin = 0.
+
+#include <blobtree/fields/aabb.h>
+#include <blobtree/raymarch/ray.h>
+
+#include <cmath>
+
+namespace blobtree {
+
+/// Per-ray data for repeated slab tests: inverse direction and the sign bit of each
+/// component.
+struct RaySlabData {
+    Vec3 invDir = Vec3::Zero();
+    int dirIsNeg[3] = {0, 0, 0};
+    bool valid = false;  ///< false if the ray has a NaN or infinite component
+
+    RaySlabData() = default;
+    explicit RaySlabData(const Ray& ray) {
+        valid = true;
+        for (int i = 0; i < 3; ++i) {
+            if (!std::isfinite(ray.o[i]) || !std::isfinite(ray.d[i])) valid = false;
+            // +-0 -> +-inf, without dividing by zero (sanitizer builds trap on that)
+            invDir[i] = ray.d[i] != 0 ? 1 / ray.d[i] : std::copysign(kInfinity, ray.d[i]);
+            dirIsNeg[i] = std::signbit(ray.d[i]) ? 1 : 0;
+        }
+    }
+};
+
+/// Slab test with precomputed inverse direction. On a hit, [t0, t1] is the part of
+/// [tMin, tMax] inside the closed box (t1 conservatively enlarged).
+inline bool intersectAABB(const Ray& ray, const RaySlabData& pre, const AABB& box, Real tMin,
+                          Real tMax, Real& t0, Real& t1) {
+    if (!pre.valid || !(tMin <= tMax)) return false;
+    const Vec3* bounds[2] = {&box.lo, &box.hi};
+    Real lo = tMin, hi = tMax;
+    for (int i = 0; i < 3; ++i) {
+        // Compute the slab's near and far plane distances
+        Real tNear = ((*bounds[pre.dirIsNeg[i]])[i] - ray.o[i]) * pre.invDir[i];
+        Real tFar = ((*bounds[1 - pre.dirIsNeg[i]])[i] - ray.o[i]) * pre.invDir[i];
+        // Make tFar conservative (Ize 2013); for negative tFar (tMin < 0) shrink its magnitude
+        tFar *= tFar > 0 ? 1 + 2 * gamma(3) : 1 - 2 * gamma(3);
+        // Intersect with the running interval; a NaN slab leaves it unchanged
+        lo = tNear > lo ? tNear : lo;
+        hi = tFar < hi ? tFar : hi;
+        if (lo > hi) return false;
+    }
+    // An overlap starting at +inf or ending at -inf (a zero direction component outside its
+    // slab, or an overlap beyond the double range) is a miss
+    if (!(lo < kInfinity) || !(hi > -kInfinity)) return false;
+    // A NaN box coordinate gives NaN slabs, which are ignored above: reject it here
+    for (int i = 0; i < 3; ++i)
+        if (std::isnan(box.lo[i]) || std::isnan(box.hi[i])) return false;
+    t0 = lo;
+    t1 = hi;
+    return true;
+}
+
+/// Slab test for a single box (computes the inverse direction itself).
+inline bool intersectAABB(const Ray& ray, const AABB& box, Real tMin, Real tMax, Real& t0,
+                          Real& t1) {
+    return intersectAABB(ray, RaySlabData(ray), box, tMin, tMax, t0, t1);
+}
+
+}  // namespace blobtree

@@ -1,0 +1,64 @@
+#pragma once
+/// @file superquadric.h
+/// Ray tests for the superellipsoid (Barr, "Superquadrics and Angle-Preserving
+/// Transformations", IEEE CG&A 1(1), 1981), the supertoroid (axis z) and the ratioquadric
+/// (Blanc & Schlick, "Ratioquadrics: an Alternative Model for Superquadrics", The Visual
+/// Computer 12(8), 1996), with the functions of implicit.h (F < 0 inside).
+///
+/// Method.
+/// 1. Clip the ray to the shape's bounding box and move the origin to the box entry.
+/// 2. Split the chord at the symmetry planes x = 0, y = 0, z = 0 and, for the superellipsoid
+///    and the supertoroid, x = y and x = -y (as POV-Ray does). On each piece every coordinate
+///    keeps its sign, so |x|, |y|, |z| are linear and monotone along the ray, and every term of
+///    F is a monotone function of them.
+/// 3. Bracket by adaptive subdivision with proven bounds instead of a fixed sampling density:
+///    on a cell [a, b], the ranges of |x|, |y|, |z| come from the two end points, and
+///    monotonicity gives enclosures of F and of dF/dt. A cell is discarded when F's enclosure
+///    excludes 0, or when dF/dt's enclosure excludes 0 and F(a), F(b) have the same sign; a
+///    sign change on a cell where F is proven monotone is exactly one root. Otherwise the cell
+///    is halved. Near a tangency only the cell holding the critical point of F survives each
+///    level (the derivative test discards its neighbours): this is the local-extremum search,
+///    and it finds the interior of a ray that enters the solid between two samples however
+///    close they are. Cells stop splitting at width 16 u diag / |d| (diag the box diagonal):
+///    a ray that still cannot be decided passes within about that distance of a tangency,
+///    below the grazing margin 2^8 u (|o| + scale) of the tests. A budget of 4096 cells per
+///    chord bounds the work where F stays within rounding of 0 along a long stretch (a ray
+///    running along a nearly flat face); past it cells are treated as narrow.
+/// 4. Refine each bracket with safeguarded Newton–bisection (newtonBisection) to float64
+///    accuracy (until the bracket holds adjacent doubles or a Newton step vanishes).
+
+#include <blobtree/raymarch/ray.h>
+#include <blobtree/raymarch/ray_intervals.h>
+#include <blobtree/raymarch/small_vector.h>
+
+namespace blobtree {
+
+/// Crossing parameters of a ray, ascending.
+using RayCrossings = SmallVector<Real, 8>;
+
+/// F = (|x|^(2/e2) + |y|^(2/e2))^(e2/e1) + |z|^(2/e1) - 1, box [-1, 1]^3.
+bool intersectSuperellipsoid(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax, ShapeHit& hit);
+void superellipsoidCrossings(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                             RayCrossings& out);
+void superellipsoidIntervals(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                             RayIntervals& out);
+
+/// F = (|s - R| / r)^(2/e1) + (|z| / r)^(2/e1) - 1, s = (|x|^(2/e2) + |y|^(2/e2))^(e2/2),
+/// box [-(R + r), R + r]^2 x [-r, r].
+bool intersectSupertoroid(const Ray& ray, Real major, Real minor, Real e1, Real e2, Real tMin,
+                          Real tMax, ShapeHit& hit);
+void supertoroidCrossings(const Ray& ray, Real major, Real minor, Real e1, Real e2, Real tMin,
+                          Real tMax, RayCrossings& out);
+void supertoroidIntervals(const Ray& ray, Real major, Real minor, Real e1, Real e2, Real tMin,
+                          Real tMax, RayIntervals& out);
+
+/// F = g_p(x^2) + g_q(y^2) + g_r(z^2) - 1, g_p(u) = u / (p + (1 - p) u), p, q, r in (0, 1];
+/// box [-1, 1]^3 (g_p(u) < 1 iff u < 1).
+bool intersectRatioquadric(const Ray& ray, const Vec3& exponents, Real tMin, Real tMax,
+                           ShapeHit& hit);
+void ratioquadricCrossings(const Ray& ray, const Vec3& exponents, Real tMin, Real tMax,
+                           RayCrossings& out);
+void ratioquadricIntervals(const Ray& ray, const Vec3& exponents, Real tMin, Real tMax,
+                           RayIntervals& out);
+
+}  // namespace blobtree

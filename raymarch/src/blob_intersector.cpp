@@ -1,0 +1,403 @@
+#include <blobtree/raymarch/blob_intersector.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace blobtree {
+
+// ---------------------------------------------------------------------------------------------
+// Polynomial roots
+
+namespace {
+
+inline Real horner(const Real* c, int n, Real x) {
+    Real v = c[n];
+    for (int i = n - 1; i >= 0; --i) v = v * x + c[i];
+    return v;
+}
+
+inline Real hornerDerivative(const Real* c, int n, Real x, Real& d) {
+    Real v = c[n];
+    d = 0;
+    for (int i = n - 1; i >= 0; --i) {
+        d = d * x + v;
+        v = v * x + c[i];
+    }
+    return v;
+}
+
+/// The root of a polynomial that is monotone on [lo, hi] with a sign change there:
+/// Newton steps kept inside the bracket, bisection when a step leaves it.
+Real monotoneRoot(const Real* c, int n, Real lo, Real flo, Real hi, Real fhi) {
+    Real t = 0.5 * (lo + hi);
+    for (int it = 0; it < 200; ++it) {
+        Real d;
+        Real v = hornerDerivative(c, n, t, d);
+        if (v == 0) return t;
+        if ((v < 0) == (flo < 0)) {
+            lo = t;
+            flo = v;
+        } else {
+            hi = t;
+            fhi = v;
+        }
+        Real next = d != 0 ? t - v / d : lo;
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+        if (next == t || !(hi > lo) || next == lo || next == hi) break;
+        t = next;
+    }
+    return std::fabs(flo) < std::fabs(fhi) ? lo : hi;
+}
+
+}  // namespace
+
+int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool firstOnly) {
+    while (n > 0 && c[n] == 0) --n;
+    if (n <= 0 || !(a <= b)) return 0;
+    if (n == 1) {
+        Real r = -c[0] / c[1];
+        if (r > a && r <= b) {
+            roots[0] = r;
+            return 1;
+        }
+        return 0;
+    }
+    // Critical points split [a, b] into monotone pieces
+    Real dc[PolynomialSpan::kMaxDegree];
+    for (int i = 0; i < n; ++i) dc[i] = (i + 1) * c[i + 1];
+    Real crit[PolynomialSpan::kMaxDegree + 2];
+    int nc = polynomialRootsIn(dc, n - 1, a, b, crit + 1, false);
+    crit[0] = a;
+    crit[nc + 1] = b;
+    int count = 0;
+    Real x0 = a, f0 = horner(c, n, a);
+    for (int i = 1; i <= nc + 1; ++i) {
+        Real x1 = crit[i];
+        if (!(x1 > x0)) continue;
+        Real f1 = horner(c, n, x1);
+        // Roots in (x0, x1]: a strict sign change, or a zero at x1 reached from non-zero.
+        if (f1 == 0 ? f0 != 0 : (f0 < 0) != (f1 < 0) && f0 != 0) {
+            roots[count++] = f1 == 0 ? x1 : monotoneRoot(c, n, x0, f0, x1, f1);
+            if (firstOnly) return count;
+        }
+        x0 = x1;
+        f0 = f1;
+    }
+    return count;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Intersector
+
+namespace {
+
+/// Slab test against a box (NaN-safe; a NaN slab does not narrow the interval).
+bool clipToBox(const AABB& b, const Ray& r, Real& t0, Real& t1) {
+    if (b.empty()) return false;
+    for (int i = 0; i < 3; ++i) {
+        Real inv = 1 / r.d[i];
+        Real tNear = (b.lo[i] - r.o[i]) * inv;
+        Real tFar = (b.hi[i] - r.o[i]) * inv;
+        if (tNear > tFar) std::swap(tNear, tFar);
+        tFar *= 1 + 2 * gamma(3);
+        t0 = tNear > t0 ? tNear : t0;
+        t1 = tFar < t1 ? tFar : t1;
+        if (t0 > t1) return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions& options)
+    : m_program(program),
+      m_options(options),
+      m_eval(program),
+      m_local(program),
+      m_scale(program.scale()) {
+    bool wantExact = options.method == IntersectMethod::Auto || options.method == IntersectMethod::Exact;
+    if (wantExact && isPiecewisePolynomial(program)) {
+        m_exact = true;
+        m_spans = std::make_unique<RaySpans>(program);
+    }
+    // Rays are clipped to the solid's bounds; an unbounded solid to its modelled extent,
+    // enlarged by its own size on every side.
+    if (program.bounds().isFinite()) {
+        m_clip = program.bounds();
+    } else if (program.extent().isFinite()) {
+        m_clip = program.extent().inflated(program.extent().diagonal());
+        if (program.bounds().empty()) m_clip = AABB();
+    }
+}
+
+BlobIntersector::~BlobIntersector() = default;
+
+Real BlobIntersector::field(Evaluator& eval, const Ray& ray, Real t) {
+    ++m_stats.evaluations;
+    return eval.value(ray.at(t)) - m_program.params().iso;
+}
+
+bool BlobIntersector::closestHit(const Ray& ray, Real tMin, Real tMax, BlobHit& hit) {
+    return trace(ray, tMin, tMax, Mode::Closest, nullptr, &hit);
+}
+
+bool BlobIntersector::anyHit(const Ray& ray, Real tMin, Real tMax) {
+    BlobHit h;
+    return trace(ray, tMin, tMax, Mode::Any, nullptr, &h);
+}
+
+void BlobIntersector::allHits(const Ray& ray, Real tMin, Real tMax, std::vector<BlobHit>& hits) {
+    hits.clear();
+    BlobHit h;
+    trace(ray, tMin, tMax, Mode::All, &hits, &h);
+}
+
+bool BlobIntersector::trace(const Ray& ray, Real tMin, Real tMax, Mode mode,
+                            std::vector<BlobHit>* all, BlobHit* hit) {
+    ++m_stats.rays;
+    if (!ray.o.allFinite() || !ray.d.allFinite() || !(ray.d.squaredNorm() > 0)) return false;
+    Real t0 = tMin, t1 = tMax;
+    if (!clipToBox(m_clip, ray, t0, t1)) return false;
+    switch (m_options.method) {
+        case IntersectMethod::SphereTrace:
+            return mode == Mode::All ? false : traceSphere(ray, t0, t1, hit);
+        case IntersectMethod::FixedStep:
+            return mode == Mode::All ? false : traceFixed(ray, t0, t1, hit);
+        default: break;
+    }
+    bool found = m_exact ? traceExact(ray, t0, t1, mode, all, hit)
+                         : traceGeneric(ray, t0, t1, mode, all, hit);
+    if (!found) return false;
+    // Only hits strictly inside (tMin, tMax) count
+    if (mode == Mode::All) {
+        all->erase(std::remove_if(all->begin(), all->end(),
+                                  [&](const BlobHit& h) { return !(h.t > tMin && h.t < tMax); }),
+                   all->end());
+        for (BlobHit& h : *all) finish(ray, h);
+        return !all->empty();
+    }
+    if (!(hit->t > tMin && hit->t < tMax)) return false;
+    if (mode == Mode::Closest) finish(ray, *hit);
+    return true;
+}
+
+bool BlobIntersector::traceExact(const Ray& ray, Real t0, Real t1, Mode mode,
+                                 std::vector<BlobHit>* all, BlobHit* hit) {
+    m_spans->begin(ray.o, ray.d, t0, t1);
+    PolynomialSpan span;
+    Real roots[PolynomialSpan::kMaxDegree];
+    const Real dn = ray.d.norm();
+    bool found = false;
+    while (m_spans->next(span)) {
+        ++m_stats.spans;
+        int n = polynomialRootsIn(span.c, span.degree, 0, span.t1 - span.t0, roots, mode != Mode::All);
+        for (int i = 0; i < n; ++i) {
+            BlobHit h;
+            Real t = span.t0 + roots[i];
+            Real d;
+            hornerDerivative(span.c, span.degree, roots[i], d);
+            h.entering = d > 0;
+            // The root's error from the polynomial's rounding: the error bound of its
+            // construction and Horner evaluation, over the slope. Polish on the field itself
+            // only where that exceeds the requested tolerance.
+            Real s = roots[i], mag = 0, sp = 1;
+            for (int j = 0; j <= span.degree; ++j, sp *= std::fabs(s)) mag += std::fabs(span.c[j]) * sp;
+            Real rootError = gamma(4 * span.degree + 16 * span.active) * mag / std::fabs(d);
+            Real want = m_options.tolerance * m_scale / dn;
+            h.t = t;
+            h.p = ray.at(t);
+            if (!(rootError <= want)) {
+                Real w = std::max(want, 4 * kMachineEpsilon * std::fabs(t));
+                Real lo = t - w, hi = t + w;
+                Real flo = field(ray, lo), fhi = field(ray, hi);
+                if ((flo < 0) != (fhi < 0) && flo != 0 && fhi != 0) refine(ray, lo, flo, hi, fhi, h);
+            }
+            if (mode == Mode::All) {
+                all->push_back(h);
+            } else {
+                *hit = h;
+                return true;
+            }
+            found = true;
+        }
+    }
+    return found;
+}
+
+bool BlobIntersector::traceGeneric(const Ray& ray, Real t0, Real t1, Mode mode,
+                                   std::vector<BlobHit>* all, BlobHit* hit) {
+    // Segments below an eighth of the scene's size get their own specialised program: the
+    // bisection spends most of its work near the surface, where few primitives matter.
+    Real specializeBelow = m_scale / 8;
+    return bisect(m_eval, ray, t0, field(ray, t0), t1, field(ray, t1), specializeBelow, mode, all, hit);
+}
+
+bool BlobIntersector::bisect(Evaluator& eval, const Ray& ray, Real t0, Real f0, Real t1, Real f1,
+                             Real specializeBelow, Mode mode, std::vector<BlobHit>* all,
+                             BlobHit* hit) {
+    struct Segment {
+        Real a, b, fa, fb;
+    };
+    const Real iso = m_program.params().iso;
+    const Real dn = ray.d.norm();
+    const Real featureMin = m_options.minFeature * m_scale;
+    std::vector<Segment> stack;
+    stack.push_back({t0, t1, f0, f1});
+    bool found = false;
+    while (!stack.empty()) {
+        Segment s = stack.back();
+        stack.pop_back();
+        Real len = (s.b - s.a) * dn;
+        // The segment's box, widened by the rounding of the points on it
+        Vec3 pa = ray.at(s.a), pb = ray.at(s.b);
+        AABB box(pa.cwiseMin(pb), pa.cwiseMax(pb));
+        Real slack = gamma(4) * (ray.o.cwiseAbs().maxCoeff() +
+                                 std::max(std::fabs(s.a), std::fabs(s.b)) * ray.d.cwiseAbs().maxCoeff());
+        box = box.inflated(slack);
+        if (len < specializeBelow && &eval == &m_eval) {
+            // Hand the whole segment to a program specialised to its box
+            m_local.setProgram(specialize(m_program, box));
+            ++m_stats.bounds;
+            bool got = bisect(m_local, ray, s.a, s.fa, s.b, s.fb, 0, mode, all, hit);
+            if (got && mode != Mode::All) return true;
+            found |= got;
+            continue;
+        }
+        ++m_stats.bounds;
+        Interval I = eval.bound(box);
+        if (I.lo > iso || I.hi < iso) continue;  // no surface in this segment
+        bool signChange = s.fb == 0 ? s.fa != 0 : ((s.fa < 0) != (s.fb < 0) && s.fa != 0);
+        if (len <= featureMin || s.b - s.a <= 4 * kMachineEpsilon * std::fabs(s.b)) {
+            if (!signChange) continue;  // a graze, or a feature below the resolution
+            BlobHit h;
+            h.entering = s.fb > s.fa;
+            if (s.fb == 0) {
+                h.t = s.b;
+                h.p = ray.at(s.b);
+            } else if (mode == Mode::Any) {
+                h.t = 0.5 * (s.a + s.b);
+            } else {
+                refine(eval, ray, s.a, s.fa, s.b, s.fb, h);  // inside the box: eval is exact
+            }
+            if (mode == Mode::All) {
+                all->push_back(h);
+                found = true;
+                continue;
+            }
+            *hit = h;
+            return true;
+        }
+        Real mid = 0.5 * (s.a + s.b);
+        Real fm = field(eval, ray, mid);
+        stack.push_back({mid, s.b, fm, s.fb});
+        stack.push_back({s.a, mid, s.fa, fm});
+    }
+    return found;
+}
+
+bool BlobIntersector::traceSphere(const Ray& ray, Real t0, Real t1, BlobHit* hit) {
+    const Real L = m_program.lipschitz();
+    if (!std::isfinite(L) || !(L > 0)) return false;
+    const Real dn = ray.d.norm();
+    const Real eps = m_options.tolerance * m_scale;
+    Real t = t0;
+    for (int it = 0; it < 100000 && t <= t1; ++it) {
+        Real f = field(ray, t);
+        if (f >= 0) {
+            hit->t = t;
+            hit->p = ray.at(t);
+            hit->entering = true;
+            return true;
+        }
+        Real step = -f / L;  // distance that cannot reach the surface
+        if (step < eps) {
+            hit->t = t + step / dn;
+            hit->p = ray.at(hit->t);
+            hit->entering = true;
+            return hit->t <= t1;
+        }
+        t += step / dn;
+    }
+    return false;
+}
+
+bool BlobIntersector::traceFixed(const Ray& ray, Real t0, Real t1, BlobHit* hit) {
+    const Real dt = m_options.fixedStep * m_scale / ray.d.norm();
+    Real a = t0, fa = field(ray, a);
+    while (a < t1) {
+        Real b = std::min(a + dt, t1), fb = field(ray, b);
+        if ((fa < 0) != (fb < 0) || fb == 0) {
+            refine(ray, a, fa, b, fb, *hit);
+            return true;
+        }
+        a = b;
+        fa = fb;
+    }
+    return false;
+}
+
+void BlobIntersector::refine(Evaluator& eval, const Ray& ray, Real lo, Real flo, Real hi, Real fhi,
+                             BlobHit& hit) {
+    // Safeguarded Newton-bisection on t (pbrt's NewtonBisection): Newton steps from the
+    // analytic directional derivative, bisection whenever a step leaves the bracket.
+    hit.entering = fhi > flo;
+    const Real dn = ray.d.norm();
+    const Real tol = m_options.tolerance * m_scale / dn;
+    const Real iso = m_program.params().iso;
+    Real t = flo == 0 ? lo : (fhi == 0 ? hi : lo + (hi - lo) * (flo / (flo - fhi)));
+    if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
+    for (int it = 0; it < 100 && (hi - lo) > tol; ++it) {
+        Vec3 g;
+        ++m_stats.evaluations;
+        Real v = eval.valueAndGradient(ray.at(t), g) - iso;
+        if (v == 0) {
+            lo = hi = t;
+            break;
+        }
+        if ((v < 0) == (flo < 0)) {
+            lo = t;
+            flo = v;
+        } else {
+            hi = t;
+            fhi = v;
+        }
+        Real dv = g.dot(ray.d);
+        Real next = dv != 0 ? t - v / dv : 0.5 * (lo + hi);
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+        if (next == t) break;
+        t = next;
+    }
+    hit.t = lo == hi ? lo : (std::fabs(flo) <= std::fabs(fhi) ? lo : hi);
+    hit.p = ray.at(hit.t);
+}
+
+void BlobIntersector::finish(const Ray& ray, BlobHit& hit) {
+    Vec3 g;
+    ++m_stats.evaluations;
+    Real f = m_eval.valueAndGradient(hit.p, g) - m_program.params().iso;
+    if (!m_options.analyticNormals) {
+        g = m_eval.centralGradient(hit.p);
+        m_stats.evaluations += 6;
+    }
+    Real gn = g.norm();
+    hit.n = gn > 0 ? Vec3(-g / gn) : Vec3(-ray.d.normalized());
+    // Distance to the surface: first-order |f| / |grad f|, plus the rounding of p itself
+    Real pRound = gamma(3) * (ray.o.cwiseAbs().maxCoeff() + std::fabs(hit.t) * ray.d.cwiseAbs().maxCoeff());
+    Real dist = gn > 0 ? std::fabs(f) / gn : m_options.tolerance * m_scale;
+    hit.error = dist + pRound + m_options.tolerance * m_scale;
+}
+
+Vec3 BlobIntersector::offsetOrigin(const BlobHit& hit, const Vec3& direction) {
+    Real off = 2 * hit.error;
+    Vec3 offset = off * hit.n;
+    if (direction.dot(hit.n) < 0) offset = -offset;
+    Vec3 p = hit.p + offset;
+    // Round away from the surface so the offset survives the addition
+    for (int i = 0; i < 3; ++i) {
+        if (offset[i] > 0) p[i] = nextUp(p[i]);
+        else if (offset[i] < 0) p[i] = nextDown(p[i]);
+    }
+    return p;
+}
+
+}  // namespace blobtree

@@ -1,0 +1,152 @@
+#include <blobtree/raymarch/render.h>
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <stdexcept>
+
+namespace blobtree {
+
+Ray PinholeCamera::ray(Real x, Real y, int width, int height) const {
+    Vec3 forward = (target - eye).normalized();
+    Vec3 right = forward.cross(up).normalized();
+    Vec3 trueUp = right.cross(forward);
+    Real tanHalf = std::tan(0.5 * fovDeg * kPi / 180);
+    Real aspect = Real(width) / Real(height);
+    Real sx = (2 * x / width - 1) * tanHalf * aspect;
+    Real sy = (1 - 2 * y / height) * tanHalf;
+    return Ray(eye, forward + sx * right + sy * trueUp);
+}
+
+namespace {
+
+struct ThreadState {
+    explicit ThreadState(const Program& p, const IntersectOptions& o) : intersector(p, o) {}
+    BlobIntersector intersector;
+    std::size_t rays = 0, hits = 0, shadowRays = 0;
+};
+
+Vec3 shade(ThreadState& ts, const RenderSettings& s, const std::vector<RenderLight>& lights,
+           const Ray& ray) {
+    BlobHit hit;
+    ++ts.rays;
+    if (!ts.intersector.closestHit(ray, 0, kInfinity, hit)) return s.background;
+    ++ts.hits;
+    const RenderMaterial& m = s.material;
+    Vec3 n = hit.n;
+    Vec3 v = -ray.d.normalized();
+    if (n.dot(v) < 0) n = -n;  // seen from inside (an open or clipped surface)
+    Vec3 c = m.ambient * m.color;
+    for (const RenderLight& l : lights) {
+        Vec3 toLight;
+        Real tMax;
+        if (l.type == RenderLight::Type::Point) {
+            toLight = l.position - hit.p;
+            tMax = 1;
+        } else {
+            toLight = -l.direction.normalized();
+            tMax = kInfinity;
+        }
+        Vec3 ldir = toLight.normalized();
+        Real ndl = n.dot(ldir);
+        if (ndl <= 0) continue;
+        if (s.shadows) {
+            ++ts.shadowRays;
+            Ray shadow(BlobIntersector::offsetOrigin(hit, ldir), toLight);
+            if (ts.intersector.anyHit(shadow, 0, tMax)) continue;
+        }
+        Vec3 h = (ldir + v).normalized();
+        Real spec = std::pow(std::max(Real(0), n.dot(h)), m.shininess);
+        c += l.intensity * l.color.cwiseProduct(ndl * m.color + m.specular * spec * Vec3::Ones());
+    }
+    return c;
+}
+
+}  // namespace
+
+Image render(const Program& program, const RenderSettings& s, RenderStats* stats) {
+    if (s.width <= 0 || s.height <= 0 || s.width > 65536 || s.height > 65536)
+        throw std::invalid_argument("image size must be between 1 and 65536 pixels per side");
+    if (s.samples < 1 || s.samples > 16)
+        throw std::invalid_argument("samples must be between 1 and 16");
+    Vec3 view = s.camera.target - s.camera.eye;
+    if (!view.allFinite() || !(view.norm() > 0) || !(view.cross(s.camera.up).norm() > 1e-12 * view.norm() * s.camera.up.norm()))
+        throw std::invalid_argument("degenerate camera (eye at target, or up parallel to the view)");
+    if (!(s.camera.fovDeg > 0 && s.camera.fovDeg < 180))
+        throw std::invalid_argument("fov_deg must be in (0, 180)");
+    auto start = std::chrono::steady_clock::now();
+
+    std::vector<RenderLight> lights = s.lights;
+    if (lights.empty()) {
+        RenderLight l;
+        l.type = RenderLight::Type::Directional;
+        Vec3 f = view.normalized();
+        Vec3 right = f.cross(s.camera.up).normalized();
+        l.direction = (f - 0.6 * s.camera.up.normalized() + 0.4 * right).normalized();
+        lights.push_back(l);
+    }
+
+    Image img;
+    img.width = s.width;
+    img.height = s.height;
+    img.rgb.assign(std::size_t(s.width) * s.height * 3, 0.f);
+
+    const int tile = 16;
+    const int tilesX = (s.width + tile - 1) / tile, tilesY = (s.height + tile - 1) / tile;
+    const int nTiles = tilesX * tilesY;
+    std::atomic<int> done{0};
+    std::mutex progressMutex;
+    tbb::enumerable_thread_specific<ThreadState> states(program, s.intersect);
+
+    auto renderTile = [&](int ti) {
+        ThreadState& ts = states.local();
+        int x0 = (ti % tilesX) * tile, y0 = (ti / tilesX) * tile;
+        int x1 = std::min(x0 + tile, s.width), y1 = std::min(y0 + tile, s.height);
+        for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x) {
+                Vec3 c = Vec3::Zero();
+                for (int sy = 0; sy < s.samples; ++sy)
+                    for (int sx = 0; sx < s.samples; ++sx) {
+                        Real px = x + (sx + 0.5) / s.samples, py = y + (sy + 0.5) / s.samples;
+                        c += shade(ts, s, lights, s.camera.ray(px, py, s.width, s.height));
+                    }
+                c /= Real(s.samples * s.samples);
+                float* p = &img.rgb[3 * (std::size_t(y) * s.width + x)];
+                p[0] = float(c.x());
+                p[1] = float(c.y());
+                p[2] = float(c.z());
+            }
+        int d = ++done;
+        if (s.progress) {
+            std::lock_guard<std::mutex> lock(progressMutex);
+            s.progress(double(d) / nTiles);
+        }
+    };
+
+    int threads = s.threads > 0 ? s.threads : int(tbb::info::default_concurrency());
+    tbb::global_control control(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    if (threads == 1) {
+        for (int ti = 0; ti < nTiles; ++ti) renderTile(ti);
+    } else {
+        tbb::parallel_for(0, nTiles, renderTile);
+    }
+
+    if (stats) {
+        *stats = RenderStats();
+        for (const ThreadState& ts : states) {
+            stats->rays += ts.rays;
+            stats->primaryHits += ts.hits;
+            stats->shadowRays += ts.shadowRays;
+            stats->evaluations += ts.intersector.stats().evaluations;
+        }
+        stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+    return img;
+}
+
+}  // namespace blobtree

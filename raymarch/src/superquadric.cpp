@@ -1,0 +1,420 @@
+#include <blobtree/raymarch/polynomial.h>
+#include <blobtree/raymarch/slab.h>
+#include <blobtree/raymarch/superquadric.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace blobtree {
+
+namespace {
+
+// ---------------------------------------------------------------------------------------
+// Enclosures on a cell. Every function used below is monotone in |x|, |y|, |z| on a piece,
+// so plain end-point evaluation encloses it; rounding is covered by widen().
+
+struct Range {
+    Real lo = 0, hi = 0;
+};
+
+inline Range entireRange() { return {-kInfinity, kInfinity}; }
+inline bool isBad(const Range& r) { return std::isnan(r.lo) || std::isnan(r.hi); }
+inline bool isZero(const Range& r) { return r.lo == 0 && r.hi == 0; }
+inline Range add(const Range& a, const Range& b) { return {a.lo + b.lo, a.hi + b.hi}; }
+/// Product; an exactly zero factor gives zero (a constant term has zero derivative even where
+/// the other factor is unbounded).
+inline Range mul(const Range& a, const Range& b) {
+    if (isZero(a) || isZero(b)) return {0, 0};
+    Real p[4] = {a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi};
+    for (Real v : p)
+        if (std::isnan(v)) return entireRange();
+    return {std::min({p[0], p[1], p[2], p[3]}), std::max({p[0], p[1], p[2], p[3]})};
+}
+inline Range scale(const Range& a, Real s) {
+    if (s == 0) return {0, 0};
+    return s > 0 ? Range{a.lo * s, a.hi * s} : Range{a.hi * s, a.lo * s};
+}
+/// x^e for a range of non-negative x (monotone in x; e may be negative).
+inline Range powRange(const Range& a, Real e) {
+    Real l = std::pow(a.lo, e), h = std::pow(a.hi, e);
+    return e >= 0 ? Range{l, h} : Range{h, l};
+}
+/// Widens by gamma(32) times @p mag (a bound on the magnitude of the summed terms).
+inline Range widen(const Range& r, Real mag) {
+    Real w = gamma(32) * mag;
+    return {r.lo - w, r.hi + w};
+}
+inline Real sgn(Real x) { return std::copysign(Real(1), x); }
+
+/// Ranges of |x|, |y|, |z| over a cell and the signs of x, y, z on its piece.
+struct Cell {
+    Range a[3];
+    Real sign[3] = {1, 1, 1};
+};
+
+// ---------------------------------------------------------------------------------------
+// The three shapes: value, value and derivative along d, and enclosures.
+
+struct SuperellipsoidF {
+    Real a1, a2, beta;  // 2/e1, 2/e2, e2/e1
+
+    SuperellipsoidF(Real e1, Real e2) : a1(2 / e1), a2(2 / e2), beta(e2 / e1) {}
+    AABB box() const { return AABB(Vec3::Constant(-1), Vec3::Constant(1)); }
+    int planes(Vec3* n) const {
+        n[0] = Vec3(1, 0, 0);
+        n[1] = Vec3(0, 1, 0);
+        n[2] = Vec3(0, 0, 1);
+        n[3] = Vec3(1, -1, 0);
+        n[4] = Vec3(1, 1, 0);
+        return 5;
+    }
+    Real value(const Vec3& p) const {
+        Real u = std::pow(std::fabs(p.x()), a2), v = std::pow(std::fabs(p.y()), a2);
+        return std::pow(u + v, beta) + std::pow(std::fabs(p.z()), a1) - 1;
+    }
+    void valueAndDerivative(const Vec3& p, const Vec3& d, Real& f, Real& df) const {
+        Real ax = std::fabs(p.x()), ay = std::fabs(p.y()), az = std::fabs(p.z());
+        Real u = std::pow(ax, a2), v = std::pow(ay, a2);
+        Real h = std::pow(u + v, beta), w = std::pow(az, a1);
+        f = h + w - 1;
+        Real duv = a2 * (std::pow(ax, a2 - 1) * sgn(p.x()) * d.x() +
+                         std::pow(ay, a2 - 1) * sgn(p.y()) * d.y());
+        df =
+            beta * std::pow(u + v, beta - 1) * duv + a1 * std::pow(az, a1 - 1) * sgn(p.z()) * d.z();
+    }
+    Range valueRange(const Cell& c) const {
+        Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
+        Range h = powRange(uv, beta), w = powRange(c.a[2], a1);
+        Range f{h.lo + w.lo - 1, h.hi + w.hi - 1};
+        return widen(f, h.hi + w.hi + 1);
+    }
+    Range derivativeRange(const Cell& c, const Vec3& d) const {
+        Range gx = scale(powRange(c.a[0], a2 - 1), a2 * c.sign[0] * d.x());
+        Range gy = scale(powRange(c.a[1], a2 - 1), a2 * c.sign[1] * d.y());
+        Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
+        Range dh = mul(scale(powRange(uv, beta - 1), beta), add(gx, gy));
+        Range dw = scale(powRange(c.a[2], a1 - 1), a1 * c.sign[2] * d.z());
+        Range r = add(dh, dw);
+        if (isBad(r)) return entireRange();
+        return widen(r, std::max(std::fabs(r.lo), std::fabs(r.hi)));
+    }
+};
+
+struct SupertoroidF {
+    Real major, minor, a1, a2;  // 2/e1, 2/e2
+
+    SupertoroidF(Real R, Real r, Real e1, Real e2) : major(R), minor(r), a1(2 / e1), a2(2 / e2) {}
+    AABB box() const {
+        Real ext = major + minor;
+        return AABB(Vec3(-ext, -ext, -minor), Vec3(ext, ext, minor));
+    }
+    int planes(Vec3* n) const {
+        n[0] = Vec3(1, 0, 0);
+        n[1] = Vec3(0, 1, 0);
+        n[2] = Vec3(0, 0, 1);
+        n[3] = Vec3(1, -1, 0);
+        n[4] = Vec3(1, 1, 0);
+        return 5;
+    }
+    Real value(const Vec3& p) const {
+        Real s = std::pow(std::pow(std::fabs(p.x()), a2) + std::pow(std::fabs(p.y()), a2), 1 / a2);
+        return std::pow(std::fabs(s - major) / minor, a1) + std::pow(std::fabs(p.z()) / minor, a1) -
+               1;
+    }
+    void valueAndDerivative(const Vec3& p, const Vec3& d, Real& f, Real& df) const {
+        Real ax = std::fabs(p.x()), ay = std::fabs(p.y()), az = std::fabs(p.z());
+        Real uv = std::pow(ax, a2) + std::pow(ay, a2);
+        Real s = std::pow(uv, 1 / a2);
+        Real q = std::fabs(s - major) / minor, zr = az / minor;
+        f = std::pow(q, a1) + std::pow(zr, a1) - 1;
+        Real ds = std::pow(uv, 1 / a2 - 1) * (std::pow(ax, a2 - 1) * sgn(p.x()) * d.x() +
+                                              std::pow(ay, a2 - 1) * sgn(p.y()) * d.y());
+        df =
+            a1 / minor *
+            (std::pow(q, a1 - 1) * sgn(s - major) * ds + std::pow(zr, a1 - 1) * sgn(p.z()) * d.z());
+    }
+    /// Range of |s - R| / r for a range of s.
+    Range radialRange(const Range& s) const {
+        Range q;
+        if (s.lo <= major && major <= s.hi)
+            q = {0, std::max(major - s.lo, s.hi - major)};
+        else if (s.lo > major)
+            q = {s.lo - major, s.hi - major};
+        else
+            q = {major - s.hi, major - s.lo};
+        return scale(q, 1 / minor);
+    }
+    Range valueRange(const Cell& c) const {
+        Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
+        Range s = widen(powRange(uv, 1 / a2), major + minor);
+        Range q = powRange(radialRange(Range{std::max(Real(0), s.lo), s.hi}), a1);
+        Range w = powRange(scale(c.a[2], 1 / minor), a1);
+        Range f{q.lo + w.lo - 1, q.hi + w.hi - 1};
+        return widen(f, q.hi + w.hi + 1);
+    }
+    Range derivativeRange(const Cell& c, const Vec3& d) const {
+        Range gx = scale(powRange(c.a[0], a2 - 1), c.sign[0] * d.x());
+        Range gy = scale(powRange(c.a[1], a2 - 1), c.sign[1] * d.y());
+        Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
+        Range ds = mul(powRange(uv, 1 / a2 - 1), add(gx, gy));
+        Range s = powRange(uv, 1 / a2);
+        Range sign = (s.lo <= major && major <= s.hi)
+                         ? Range{-1, 1}
+                         : (s.lo > major ? Range{1, 1} : Range{-1, -1});
+        Range q = radialRange(s);
+        Range dq = mul(scale(powRange(q, a1 - 1), a1 / minor), mul(sign, ds));
+        Range dz =
+            scale(powRange(scale(c.a[2], 1 / minor), a1 - 1), a1 / minor * c.sign[2] * d.z());
+        Range r = add(dq, dz);
+        if (isBad(r)) return entireRange();
+        return widen(r, std::max(std::fabs(r.lo), std::fabs(r.hi)));
+    }
+};
+
+struct RatioquadricF {
+    Real p[3];
+
+    explicit RatioquadricF(const Vec3& e) : p{e.x(), e.y(), e.z()} {}
+    AABB box() const { return AABB(Vec3::Constant(-1), Vec3::Constant(1)); }
+    int planes(Vec3* n) const {
+        n[0] = Vec3(1, 0, 0);
+        n[1] = Vec3(0, 1, 0);
+        n[2] = Vec3(0, 0, 1);
+        return 3;
+    }
+    static Real g(Real u, Real pp) { return u / (pp + (1 - pp) * u); }
+    static Real dg(Real u, Real pp) { return pp / sqr(pp + (1 - pp) * u); }
+    Real value(const Vec3& x) const {
+        return g(x.x() * x.x(), p[0]) + g(x.y() * x.y(), p[1]) + g(x.z() * x.z(), p[2]) - 1;
+    }
+    void valueAndDerivative(const Vec3& x, const Vec3& d, Real& f, Real& df) const {
+        f = -1;
+        df = 0;
+        for (int i = 0; i < 3; ++i) {
+            Real u = x[i] * x[i];
+            f += g(u, p[i]);
+            df += dg(u, p[i]) * 2 * x[i] * d[i];
+        }
+    }
+    Range valueRange(const Cell& c) const {
+        Range f{-1, -1};
+        for (int i = 0; i < 3; ++i) {
+            Real ulo = sqr(c.a[i].lo), uhi = sqr(c.a[i].hi);
+            f = add(f, Range{g(ulo, p[i]), g(uhi, p[i])});
+        }
+        return widen(f, f.hi + 2);
+    }
+    Range derivativeRange(const Cell& c, const Vec3& d) const {
+        Range r{0, 0};
+        for (int i = 0; i < 3; ++i) {
+            Real ulo = sqr(c.a[i].lo), uhi = sqr(c.a[i].hi);
+            // g' decreases in u, 2|x| increases: both non-negative
+            Range term{dg(uhi, p[i]) * 2 * c.a[i].lo, dg(ulo, p[i]) * 2 * c.a[i].hi};
+            r = add(r, scale(term, c.sign[i] * d[i]));
+        }
+        if (isBad(r)) return entireRange();
+        return widen(r, std::max(std::fabs(r.lo), std::fabs(r.hi)));
+    }
+};
+
+// ---------------------------------------------------------------------------------------
+// The crossing engine
+
+/// The part of the ray inside the shape's box, with the origin moved to the box entry.
+struct Chord {
+    Vec3 o = Vec3::Zero();
+    Vec3 d = Vec3::Zero();
+    Real tEnter = 0;        ///< t of the shifted origin
+    Real sLo = 0, sHi = 0;  ///< [tMin, tMax] clipped to the box, in s = t - tEnter
+    Real diag = 0;
+    bool valid = false;
+};
+
+template <typename Shape>
+Chord makeChord(const Ray& ray, const Shape& shape, Real tMin, Real tMax) {
+    Chord ch;
+    AABB box = shape.box();
+    Real b0 = 0, b1 = 0;
+    if (!intersectAABB(ray, box, -kInfinity, kInfinity, b0, b1)) return ch;
+    if (!std::isfinite(b0) || !std::isfinite(b1)) return ch;
+    Real lo = std::max(b0, tMin), hi = std::min(b1, tMax);
+    if (!(lo <= hi)) return ch;
+    ch.o = ray.o + b0 * ray.d;
+    ch.d = ray.d;
+    ch.tEnter = b0;
+    ch.sLo = lo - b0;
+    ch.sHi = hi - b0;
+    ch.diag = box.diagonal();
+    ch.valid = true;
+    return ch;
+}
+
+/// Crossings s (ascending) of the chord. With @p firstOnly, stops at the first crossing whose
+/// t lies in the open (tMin, tMax).
+template <typename Shape>
+void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tMin, Real tMax,
+                    RayCrossings& out) {
+    const Vec3& o = ch.o;
+    const Vec3& d = ch.d;
+    // Split the chord at the symmetry planes
+    Real cuts[8];
+    int nc = 0;
+    cuts[nc++] = ch.sLo;
+    Vec3 normals[5];
+    int np = shape.planes(normals);
+    for (int i = 0; i < np; ++i) {
+        Real nd = normals[i].dot(d);
+        if (nd == 0) continue;
+        Real s = -normals[i].dot(o) / nd;
+        if (s > ch.sLo && s < ch.sHi) cuts[nc++] = s;
+    }
+    cuts[nc++] = ch.sHi;
+    // Insertion sort (at most 7 values)
+    for (int i = 1; i < nc; ++i)
+        for (int j = i; j > 0 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
+    Real dLen = d.norm();
+    Real minWidth = 16 * kMachineEpsilon * ch.diag / dLen;
+    auto F = [&](Real s) { return shape.value(o + s * d); };
+    auto FD = [&](Real s, Real& f, Real& df) { shape.valueAndDerivative(o + s * d, d, f, df); };
+
+    struct Item {
+        Real a, b, fa, fb;
+    };
+    SmallVector<Item, 64> stack;
+    // Work budget per chord: a ray that runs along a nearly flat part of the surface (F within
+    // rounding of 0 over a long stretch) would otherwise split every cell down to minWidth.
+    // Past the budget, cells are treated as narrow: sign changes are still refined
+    int budget = 4096;
+    for (int k = 0; k + 1 < nc; ++k) {
+        Real a0 = cuts[k], b0 = cuts[k + 1];
+        if (!(b0 > a0)) continue;
+        // Signs of the coordinates on this piece
+        Cell cell;
+        Vec3 pm = o + (0.5 * a0 + 0.5 * b0) * d;
+        for (int i = 0; i < 3; ++i) cell.sign[i] = pm[i] >= 0 ? 1 : -1;
+        stack.clear();
+        stack.push_back({a0, b0, F(a0), F(b0)});
+        while (!stack.empty()) {
+            Item it = stack.back();
+            stack.pop_back();
+            // Ranges of |x|, |y|, |z| over the cell, widened by the rounding of o + s d
+            Vec3 pa = o + it.a * d, pb = o + it.b * d;
+            Real sm = std::max(std::fabs(it.a), std::fabs(it.b));
+            for (int i = 0; i < 3; ++i) {
+                Real slack = 2 * kMachineEpsilon * (std::fabs(o[i]) + sm * std::fabs(d[i]));
+                Real lo = (pa[i] * pb[i] <= 0) ? 0 : std::min(std::fabs(pa[i]), std::fabs(pb[i]));
+                Real hi = std::max(std::fabs(pa[i]), std::fabs(pb[i]));
+                cell.a[i] = Range{std::max(Real(0), lo - slack), hi + slack};
+            }
+            Range fr = shape.valueRange(cell);
+            if (fr.lo > 0 || fr.hi < 0) continue;  // no root in the cell
+            bool inA = it.fa < 0, inB = it.fb < 0;
+            Range dr = shape.derivativeRange(cell, d);
+            bool monotone = dr.lo > 0 || dr.hi < 0;
+            bool narrow =
+                !(it.b - it.a > minWidth) || !(0.5 * (it.a + it.b) > it.a) || --budget < 0;
+            if (inA == inB && (monotone || narrow)) continue;
+            if (inA != inB && (monotone || narrow)) {
+                // One root (or an unresolvable cluster): refine it
+                Real s = newtonBisection(it.a, it.b, it.fa, it.fb, FD);
+                Real t = ch.tEnter + s;
+                if (!firstOnly) {
+                    out.push_back(s);
+                } else if (t > tMin && t < tMax) {
+                    out.push_back(s);
+                    return;
+                }
+                continue;
+            }
+            // Halve; the left half is processed first so crossings come out ascending
+            Real m = 0.5 * (it.a + it.b);
+            Real fm = F(m);
+            stack.push_back({m, it.b, fm, it.fb});
+            stack.push_back({it.a, m, it.fa, fm});
+        }
+    }
+}
+
+template <typename Shape>
+bool intersectShapeT(const Ray& ray, const Shape& shape, Real tMin, Real tMax, ShapeHit& hit) {
+    Chord ch = makeChord(ray, shape, tMin, tMax);
+    if (!ch.valid) return false;
+    RayCrossings s;
+    chordCrossings(ch, shape, true, tMin, tMax, s);
+    if (s.empty()) return false;
+    Real sHit = s[0];
+    hit.t = ch.tEnter + sHit;
+    hit.p = ch.o + sHit * ch.d;
+    // Rounding of the shifted origin and of the point, and the root's error through |dF/ds|
+    Real f = 0, df = 0;
+    shape.valueAndDerivative(hit.p, ch.d, f, df);
+    Real ds = (std::isfinite(df) && df != 0) ? gamma(32) / std::fabs(df) : 0;
+    hit.pError = gamma(4) * (ray.o.cwiseAbs() + (std::fabs(ch.tEnter) * ray.d).cwiseAbs()) +
+                 gamma(3) * hit.p.cwiseAbs() + (ds + gamma(2) * std::fabs(sHit)) * ch.d.cwiseAbs();
+    return true;
+}
+
+template <typename Shape>
+void crossingsT(const Ray& ray, const Shape& shape, Real tMin, Real tMax, RayCrossings& out) {
+    out.clear();
+    Chord ch = makeChord(ray, shape, tMin, tMax);
+    if (!ch.valid) return;
+    RayCrossings s;
+    chordCrossings(ch, shape, false, tMin, tMax, s);
+    for (Real x : s) out.push_back(ch.tEnter + x);
+}
+
+template <typename Shape>
+void intervalsT(const Ray& ray, const Shape& shape, Real tMin, Real tMax, RayIntervals& out) {
+    Chord ch = makeChord(ray, shape, tMin, tMax);
+    if (!ch.valid) return;
+    RayCrossings s;
+    chordCrossings(ch, shape, false, tMin, tMax, s);
+    auto inside = [&](Real x) { return shape.value(ch.o + x * ch.d) < 0; };
+    auto toT = [&](Real x) { return std::min(std::max(ch.tEnter + x, tMin), tMax); };
+    appendIntervalsFromCrossings(s.data(), static_cast<int>(s.size()), ch.sLo, ch.sHi, inside, toT,
+                                 out);
+}
+
+}  // namespace
+
+bool intersectSuperellipsoid(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                             ShapeHit& hit) {
+    return intersectShapeT(ray, SuperellipsoidF(e1, e2), tMin, tMax, hit);
+}
+void superellipsoidCrossings(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                             RayCrossings& out) {
+    crossingsT(ray, SuperellipsoidF(e1, e2), tMin, tMax, out);
+}
+void superellipsoidIntervals(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                             RayIntervals& out) {
+    intervalsT(ray, SuperellipsoidF(e1, e2), tMin, tMax, out);
+}
+
+bool intersectSupertoroid(const Ray& ray, Real major, Real minor, Real e1, Real e2, Real tMin,
+                          Real tMax, ShapeHit& hit) {
+    return intersectShapeT(ray, SupertoroidF(major, minor, e1, e2), tMin, tMax, hit);
+}
+void supertoroidCrossings(const Ray& ray, Real major, Real minor, Real e1, Real e2, Real tMin,
+                          Real tMax, RayCrossings& out) {
+    crossingsT(ray, SupertoroidF(major, minor, e1, e2), tMin, tMax, out);
+}
+void supertoroidIntervals(const Ray& ray, Real major, Real minor, Real e1, Real e2, Real tMin,
+                          Real tMax, RayIntervals& out) {
+    intervalsT(ray, SupertoroidF(major, minor, e1, e2), tMin, tMax, out);
+}
+
+bool intersectRatioquadric(const Ray& ray, const Vec3& exponents, Real tMin, Real tMax,
+                           ShapeHit& hit) {
+    return intersectShapeT(ray, RatioquadricF(exponents), tMin, tMax, hit);
+}
+void ratioquadricCrossings(const Ray& ray, const Vec3& exponents, Real tMin, Real tMax,
+                           RayCrossings& out) {
+    crossingsT(ray, RatioquadricF(exponents), tMin, tMax, out);
+}
+void ratioquadricIntervals(const Ray& ray, const Vec3& exponents, Real tMin, Real tMax,
+                           RayIntervals& out) {
+    intervalsT(ray, RatioquadricF(exponents), tMin, tMax, out);
+}
+
+}  // namespace blobtree

@@ -1,0 +1,16 @@
+blobtree_add_test(raymarch
+    SOURCES
+        test_slab.cpp
+        test_sphere.cpp
+        test_triangle.cpp
+        test_polynomial.cpp
+        test_torus.cpp
+        test_quadric.cpp
+        test_superquadric.cpp
+        test_polynomial_surface.cpp
+        test_ray_intervals.cpp
+        test_instancing.cpp
+        test_blob_intersector.cpp
+    DEPS blobtree::raymarch)
+# __float128 references use sqrtq and friends
+target_link_libraries(test_raymarch PRIVATE quadmath)

@@ -1,0 +1,238 @@
+#include <blobtree/raymarch/blob_intersector.h>
+#include <blobtree/tree/program.h>
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <random>
+
+#include "support/random_trees.h"
+
+using namespace blobtree;
+using blobtree::testing::RandomTrees;
+
+namespace {
+
+/// First sign change of f - iso along the ray by dense sampling of the plain tree, refined by
+/// bisection: the reference, independent of the compiled program and the intersector.
+bool referenceFirstHit(const ReferenceEvaluator& ref, Real iso, const Ray& ray, Real t0, Real t1,
+                       int samples, Real& tHit, Real& step) {
+    step = (t1 - t0) / samples;
+    Real a = t0, fa = ref.value(ray.at(a)) - iso;
+    for (int i = 1; i <= samples; ++i) {
+        Real b = t0 + (t1 - t0) * i / samples, fb = ref.value(ray.at(b)) - iso;
+        if ((fa < 0) != (fb < 0)) {
+            for (int it = 0; it < 200 && b - a > 0; ++it) {
+                Real m = 0.5 * (a + b);
+                if (m == a || m == b) break;
+                Real fm = ref.value(ray.at(m)) - iso;
+                if ((fm < 0) == (fa < 0)) {
+                    a = m;
+                    fa = fm;
+                } else {
+                    b = m;
+                }
+            }
+            tHit = 0.5 * (a + b);
+            return true;
+        }
+        a = b;
+        fa = fb;
+    }
+    return false;
+}
+
+Ray randomRay(RandomTrees& r, const AABB& box) {
+    // From outside the box towards a point inside it.
+    Vec3 target(r.uniform(box.lo.x(), box.hi.x()), r.uniform(box.lo.y(), box.hi.y()),
+                r.uniform(box.lo.z(), box.hi.z()));
+    Vec3 dir = r.vec(1).normalized();
+    Vec3 origin = target - dir * (box.diagonal() + 1);
+    return Ray(origin, dir * r.uniform(0.5, 2));  // directions need not be unit
+}
+
+}  // namespace
+
+TEST_CASE("polynomialRootsIn finds prescribed roots", "[raymarch][blob]") {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<Real> u(-1, 1);
+    for (int trial = 0; trial < 20000; ++trial) {
+        int n = 1 + trial % 8;
+        std::vector<Real> roots;
+        for (int i = 0; i < n; ++i) roots.push_back(u(rng) * 10);
+        std::sort(roots.begin(), roots.end());
+        // Skip clustered sets: separated roots are the claim here.
+        bool separated = true;
+        for (int i = 1; i < n; ++i) separated &= roots[i] - roots[i - 1] > 1e-3;
+        if (!separated) continue;
+        // c = prod (x - r_i), expanded in long double
+        std::vector<long double> c(n + 1, 0);
+        c[0] = 1;
+        for (int i = 0; i < n; ++i) {
+            for (int j = i + 1; j > 0; --j) c[j] = c[j - 1] - roots[i] * c[j];
+            c[0] = -roots[i] * c[0];
+        }
+        Real cd[33];
+        for (int i = 0; i <= n; ++i) cd[i] = Real(c[i]);
+        // c was built with leading coefficient last: c[j] holds x^j
+        Real out[32];
+        int found = polynomialRootsIn(cd, n, -11, 11, out, false);
+        INFO("trial " << trial << " degree " << n);
+        REQUIRE(found == n);
+        for (int i = 0; i < n; ++i) CHECK(std::fabs(out[i] - roots[i]) <= 1e-8 * (1 + std::fabs(roots[i])));
+        Real first;
+        REQUIRE(polynomialRootsIn(cd, n, -11, 11, &first, true) == 1);
+        CHECK(first == out[0]);
+    }
+}
+
+TEST_CASE("closest hits agree with a dense-sampling reference", "[raymarch][blob]") {
+    int hits = 0, misses = 0, rays = 0;
+    for (std::uint64_t seed = 1; seed <= 60; ++seed) {
+        RandomTrees r(seed * 2654435761u);
+        Tree t = r.tree(int(r.integer(1, 4)), seed % 3 == 0);
+        FieldParams fp;
+        Program p = compile(t, fp);
+        if (!p.bounds().isFinite()) continue;
+        ReferenceEvaluator ref(t, fp);
+        BlobIntersector bi(p);
+        for (int k = 0; k < 40; ++k) {
+            Ray ray = randomRay(r, p.bounds());
+            Real t0 = 0, t1 = (p.bounds().diagonal() * 2 + 2) / ray.d.norm();
+            Real tRef, step;
+            bool refHit = referenceFirstHit(ref, fp.iso, ray, t0, t1, 4000, tRef, step);
+            BlobHit h;
+            bool got = bi.closestHit(ray, t0, t1, h);
+            ++rays;
+            INFO("seed " << seed << " ray " << k << " o " << ray.o.transpose() << " d "
+                         << ray.d.transpose() << " ref " << refHit << " " << tRef << " got " << got
+                         << " " << h.t);
+            if (refHit) {
+                // The reference's first crossing is a real one: it must not be missed, and
+                // nothing earlier may be reported unless it is a true crossing the sampling
+                // stepped over (checked by the sign of f on both sides).
+                REQUIRE(got);
+                if (h.t < tRef - 1e-9 * (1 + tRef)) {
+                    Real e = 1e-7 * p.scale() / ray.d.norm();
+                    Real fa = ref.value(ray.at(h.t - e)) - fp.iso, fb = ref.value(ray.at(h.t + e)) - fp.iso;
+                    REQUIRE((fa < 0) != (fb < 0));
+                } else {
+                    REQUIRE(std::fabs(h.t - tRef) * ray.d.norm() <= 1e-9 * p.scale());
+                }
+                ++hits;
+            } else if (got) {
+                // A crossing the sampling stepped over: it must be real.
+                Real e = 1e-7 * p.scale() / ray.d.norm();
+                Real fa = ref.value(ray.at(h.t - e)) - fp.iso, fb = ref.value(ray.at(h.t + e)) - fp.iso;
+                REQUIRE((fa < 0) != (fb < 0));
+            } else {
+                ++misses;
+            }
+            // Any-hit agrees with closest-hit
+            REQUIRE(bi.anyHit(ray, t0, t1) == got);
+        }
+    }
+    INFO("rays " << rays << " hits " << hits << " misses " << misses);
+    CHECK(hits > rays / 10);
+}
+
+TEST_CASE("exact and generic paths agree on polynomial scenes", "[raymarch][blob]") {
+    int compared = 0;
+    for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+        RandomTrees r(seed * 97);
+        std::vector<Tree> prims;
+        int n = r.integer(1, 40);
+        for (int i = 0; i < n; ++i) {
+            KernelSpec k = r.integer(0, 1) ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(1, 6));
+            Real s = r.integer(0, 4) == 0 ? -0.5 : r.uniform(0.5, 1.5);
+            prims.push_back(point(r.vec(2), r.uniform(0.4, 1.2), s, k));
+        }
+        Tree t = sum(prims);
+        if (seed % 2 == 0) t = t.transformed(r.affine());
+        Program p = compile(t);
+        REQUIRE(isPiecewisePolynomial(p));
+        IntersectOptions exact, generic;
+        exact.method = IntersectMethod::Exact;
+        generic.method = IntersectMethod::Generic;
+        BlobIntersector be(p, exact), bg(p, generic);
+        REQUIRE(be.exact());
+        REQUIRE(!bg.exact());
+        if (!p.bounds().isFinite()) continue;
+        for (int k = 0; k < 100; ++k) {
+            Ray ray = randomRay(r, p.bounds());
+            BlobHit he, hg;
+            bool ge = be.closestHit(ray, 0, kInfinity, he);
+            bool gg = bg.closestHit(ray, 0, kInfinity, hg);
+            INFO("seed " << seed << " ray " << k << " exact " << ge << " " << he.t << " generic " << gg
+                         << " " << hg.t);
+            if (ge != gg) {
+                // Only a graze below the generic path's resolution may differ: the exact hit
+                // then has two crossings closer than minFeature * scale.
+                std::vector<BlobHit> all;
+                be.allHits(ray, 0, kInfinity, all);
+                REQUIRE(all.size() >= 2);
+                REQUIRE((all[1].t - all[0].t) * ray.d.norm() <= 1e-5 * p.scale());
+                continue;
+            }
+            if (!ge) continue;
+            REQUIRE(std::fabs(he.t - hg.t) * ray.d.norm() <= 1e-9 * p.scale());
+            REQUIRE(he.n.dot(hg.n) > 1 - 1e-12);
+            ++compared;
+        }
+    }
+    CHECK(compared > 500);
+}
+
+TEST_CASE("normals agree with the analytic gradient at every scale", "[raymarch][blob]") {
+    for (Real scale : {1e-6, 1.0, 1e6}) {
+        Tree t = sum({point(Vec3(0, 0, 0), 1), point(Vec3(0.8, 0.3, 0), 0.9, 0.8, KernelSpec::poly(2)),
+                      segment(Vec3(-1, 0.5, 0), Vec3(0, 1, 0.3), 0.6)})
+                     .scaled(scale);
+        Program p = compile(t);
+        BlobIntersector bi(p);
+        IntersectOptions analytic;
+        analytic.analyticNormals = true;
+        BlobIntersector ba(p, analytic);
+        RandomTrees r(11);
+        int checked = 0;
+        for (int k = 0; k < 300; ++k) {
+            Ray ray = randomRay(r, p.bounds());
+            BlobHit h, ha;
+            if (!bi.closestHit(ray, 0, kInfinity, h)) continue;
+            REQUIRE(ba.closestHit(ray, 0, kInfinity, ha));
+            REQUIRE(ha.t == h.t);
+            Real angle = std::atan2(h.n.cross(ha.n).norm(), h.n.dot(ha.n));
+            INFO("scale " << scale << " ray " << k);
+            REQUIRE(angle < 1e-8);
+            // Hit points lie on the surface within their error bound
+            Evaluator e(p);
+            Vec3 g;
+            Real f = e.valueAndGradient(h.p, g) - p.params().iso;
+            REQUIRE(std::fabs(f) / g.norm() <= h.error);
+            REQUIRE(h.error <= 1e-9 * p.scale());
+            ++checked;
+        }
+        CHECK(checked > 50);
+    }
+}
+
+TEST_CASE("secondary rays from an offset origin do not re-hit their surface", "[raymarch][blob]") {
+    Tree t = sum({point(Vec3(0, 0, 0), 1), point(Vec3(0.9, 0, 0), 1)});
+    Program p = compile(t);
+    BlobIntersector bi(p);
+    RandomTrees r(3);
+    int n = 0;
+    for (int k = 0; k < 2000; ++k) {
+        Ray ray = randomRay(r, p.bounds());
+        BlobHit h;
+        if (!bi.closestHit(ray, 0, kInfinity, h)) continue;
+        // Leave the surface outwards (away from the solid): nothing can be hit right there.
+        Vec3 dir = (h.n + 0.5 * r.vec(1)).normalized();
+        if (dir.dot(h.n) <= 0.05) continue;
+        Ray out(BlobIntersector::offsetOrigin(h, dir), dir);
+        BlobHit h2;
+        if (bi.closestHit(out, 0, kInfinity, h2)) REQUIRE(h2.t * dir.norm() > 10 * h.error);
+        ++n;
+    }
+    CHECK(n > 100);
+}

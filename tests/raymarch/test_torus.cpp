@@ -1,0 +1,275 @@
+// Torus tests against a __float128 reference: the quartic is built in __float128 from the
+// ray's closest point to the centre (a different shift from the code's, which moves the
+// origin to the bounding sphere in double), its real roots on the bounding-sphere chord are
+// found by derivative bracketing, and each reference root is validated with the analytic F. The
+// grazing margin is the distance |F| / |grad F| (analytic, __float128) at the critical points of
+// the quartic along the ray, i.e. the distance from the ray to a tangency.
+
+#include <blobtree/raymarch/torus.h>
+
+#include <catch2/catch.hpp>
+
+#include "reference.h"
+#include "shape_stats.h"
+
+using namespace blobtree;
+using namespace blobtree::test;
+
+namespace {
+
+struct TorusReference {
+    std::vector<Q> roots;  ///< all crossings on the chord, ascending
+    Q margin = 1e300;
+    int badRoots = 0;  ///< reference roots whose analytic F is not ~0 (must stay 0)
+};
+
+/// Analytic F and |grad F| of the torus.
+void torusF(const QVec& p, Q R, Q r, Q& f, Q& g) {
+    Q rho = qsqrt(p.x * p.x + p.y * p.y);
+    f = (R - rho) * (R - rho) + p.z * p.z - r * r;
+    // |grad F| = 2 sqrt((rho - R)^2 + z^2)
+    g = 2 * qsqrt((rho - R) * (rho - R) + p.z * p.z);
+}
+
+TorusReference torusReference(const Ray& ray, double major, double minor, double tMin) {
+    TorusReference ref;
+    QVec o0(ray.o), d(ray.d);
+    Q R = major, r = minor;
+    // Work from the closest point to the centre, t = tc + s (in __float128 the shift is exact
+    // to ~1e-34 |o|, so the quartic's coefficients are of the torus's size)
+    Q A = dot(d, d);
+    Q tc = -dot(o0, d) / A;
+    QVec o = o0 + tc * d;
+    // Quartic in s: (A s^2 + B s + K)^2 - 4 R^2 (a s^2 + b s + c)
+    Q B = 2 * dot(o, d), K = dot(o, o) + R * R - r * r;
+    Q a = d.x * d.x + d.y * d.y, b = 2 * (o.x * d.x + o.y * d.y), c = o.x * o.x + o.y * o.y;
+    QPoly sq{K, B, A};
+    QPoly quartic = addQ(mulQ(sq, sq), QPoly{-4 * R * R * c, -4 * R * R * b, -4 * R * R * a});
+    // Chord of a slightly larger bounding sphere
+    Q rb = (R + r) * Q(1.01);
+    Q f2 = dot(o, o);
+    if (f2 >= rb * rb) return ref;
+    Q half = qsqrt((rb * rb - f2) / A);
+    Q lo = qmax(-half, tMin - tc), hi = half;
+    if (!(lo < hi)) return ref;
+    for (Q s : refRootsQ(quartic, lo, hi)) {
+        // Q = F ((R + rho)^2 + z^2 - r^2) with F = u - 2 R rho, u = |p|^2 + R^2 - r^2: a root
+        // of the second factor (spindle tori) has u = -2 R rho < 0
+        QVec p = o + s * d;
+        if (dot(p, p) + R * R - r * r < 0) continue;
+        ref.roots.push_back(tc + s);
+        Q fv = 0, gv = 0;
+        torusF(o + s * d, R, r, fv, gv);
+        if (qabs(fv) / gv > 1e-24 * (norm(o0) + R + r)) ++ref.badRoots;
+    }
+    // Margin: critical points of the quartic in [lo, hi], and the origin
+    for (Q s : refRootsQ(derivQ(quartic), lo, hi)) {
+        Q fv = 0, gv = 0;
+        torusF(o + s * d, R, r, fv, gv);
+        if (gv > 0) ref.margin = qmin(ref.margin, qabs(fv) / gv);
+    }
+    Q fo = 0, go = 0;
+    torusF(o0, R, r, fo, go);
+    if (go > 0) ref.margin = qmin(ref.margin, qabs(fo) / go);
+    if (r >= R) {
+        // For a spindle torus the second factor of the quartic changes sign, so its critical
+        // points are not those of F: find F's own along the ray (dF/ds sign changes on 256
+        // samples, then bisection, __float128)
+        auto dF = [&](Q sv) {
+            QVec p = o + sv * d;
+            Q rho = qsqrt(p.x * p.x + p.y * p.y);
+            Q drho = rho > 0 ? (p.x * d.x + p.y * d.y) / rho : Q(0);
+            return -2 * (R - rho) * drho + 2 * p.z * d.z;
+        };
+        const int ns = 256;
+        Q prevS = lo, prevD = dF(lo);
+        for (int i = 1; i <= ns; ++i) {
+            Q sv = lo + (hi - lo) * Q(double(i)) / Q(double(ns));
+            Q dv = dF(sv);
+            if ((dv < 0) != (prevD < 0)) {
+                Q a0 = prevS, b0 = sv, fa = prevD;
+                for (int it = 0; it < 100; ++it) {
+                    Q m = a0 / 2 + b0 / 2;
+                    Q fm = dF(m);
+                    if ((fm < 0) == (fa < 0)) {
+                        a0 = m;
+                        fa = fm;
+                    } else {
+                        b0 = m;
+                    }
+                }
+                Q fv = 0, gv = 0;
+                torusF(o + (a0 / 2 + b0 / 2) * d, R, r, fv, gv);
+                if (gv > 0) ref.margin = qmin(ref.margin, qabs(fv) / gv);
+            }
+            prevS = sv;
+            prevD = dv;
+        }
+        // A spindle torus has conical singular points (0, 0, +-sqrt(r^2 - R^2)) where the
+        // surface meets the axis; as at a cone's apex, rounding resolves distances there only
+        // to about sqrt(u (|o| + s) s): margin rho^2 / (R + r) for a ray passing at rho
+        Q zs = qsqrt(r * r - R * R);
+        for (Q sz : {zs, -zs}) {
+            QVec w = QVec(0, 0, sz) - o;
+            Q ts = dot(w, d) / A;
+            Q rho = norm(w - ts * d);
+            ref.margin = qmin(ref.margin, rho * rho / (R + r));
+        }
+    }
+    return ref;
+}
+
+struct TorusCase {
+    Ray ray;
+    double major = 1, minor = 0.25;
+    TorusReference ref;     ///< crossings with t > 0
+    TorusReference refAll;  ///< all crossings on the chord
+};
+
+/// Rays for tori of every size; @p hard: thin (r / R in [0.005, 0.05]) and spindle
+/// (r / R in [1, 1.5]) tori instead of r / R in [0.05, 0.9].
+std::vector<TorusCase> makeTorusCases(int n, bool hard) {
+    std::vector<TorusCase> cases;
+    cases.reserve(n);
+    for (int trial = 0; trial < n; ++trial) {
+        Rng g(hard ? 52 : 51, trial);
+        TorusCase tc;
+        tc.major = g.logUniform(1e-3, 1e3);
+        tc.minor =
+            tc.major * (!hard ? g.uniform(0.05, 0.9)
+                              : (g.chance(0.5) ? g.uniform(0.005, 0.05) : g.uniform(1, 1.5)));
+        double R = tc.major, r = tc.minor;
+        double scale = R + r;
+        // A point inside the tube
+        double th = g.uniform(0, 2 * kPi), ph = g.uniform(0, 2 * kPi),
+               rr = 0.999 * r * std::sqrt(g.uniform());
+        Vec3 pIn((R + rr * std::cos(ph)) * std::cos(th), (R + rr * std::cos(ph)) * std::sin(th),
+                 rr * std::sin(ph));
+        bool inside = g.chance(0.15);
+        tc.ray = makeTestRay(g, Vec3::Zero(), scale, Vec3(1.2, 1.2, r / scale * 1.5), inside, pIn);
+        if (!inside && g.chance(0.3)) {
+            // Adversarial: tangent to the surface at a random point, offset along the normal
+            // by +-10^U(-15, -2) r
+            Vec3 nrm(std::cos(ph) * std::cos(th), std::cos(ph) * std::sin(th), std::sin(ph));
+            Vec3 p((R + r * std::cos(ph)) * std::cos(th), (R + r * std::cos(ph)) * std::sin(th),
+                   r * std::sin(ph));
+            Vec3 t = nrm.cross(g.unitVector()).normalized();
+            p += (g.chance(0.5) ? 1 : -1) * std::pow(10.0, g.uniform(-15, -2)) * r * nrm;
+            tc.ray.o = p - scale * std::pow(10.0, g.uniform(0.01, 6)) * t;
+            tc.ray.d = t * (g.chance(0.5) ? 1.0 : std::pow(10.0, g.uniform(-3, 3)));
+        }
+        tc.ref = torusReference(tc.ray, R, r, 0);
+        tc.refAll = torusReference(tc.ray, R, r, -1e300);
+        cases.push_back(tc);
+    }
+    return cases;
+}
+
+ShapeStats checkTorus(const char* name, const std::vector<TorusCase>& cases, QuarticMethod method,
+                      ShapeStats& crossingStats) {
+    ShapeStats st;
+    st.name = name;
+    crossingStats.name = name;
+    for (std::size_t trial = 0; trial < cases.size(); ++trial) {
+        const TorusCase& tc = cases[trial];
+        const Ray& ray = tc.ray;
+        ShapeHit hit;
+        bool got = intersectTorus(ray, tc.major, tc.minor, 0, kInfinity, hit, method);
+        ++st.rays;
+        double scale = tc.major + tc.minor;
+        double on = ray.o.norm();
+        if (got && !(std::isfinite(hit.t) && hit.p.allFinite())) ++st.nonFinite;
+        if (D(tc.ref.margin) < grazingMargin(on, scale)) {
+            ++st.grazing;
+            continue;
+        }
+        bool refHit = false;
+        Q tRef = 0;
+        for (Q t : tc.ref.roots)
+            if (t > 0) {
+                refHit = true;
+                tRef = t;
+                break;
+            }
+        st.refHits += refHit;
+        std::ostringstream desc;
+        desc.precision(17);
+        desc << "trial " << trial << " o=" << ray.o.transpose() << " d=" << ray.d.transpose()
+             << " R=" << tc.major << " r=" << tc.minor
+             << " margin/u(|o|+s)=" << D(tc.ref.margin) / (kU * (on + scale));
+        if (got != refHit) {
+            (got ? st.falseHits : st.missed)++;
+            st.fail(desc.str());
+        } else if (got) {
+            QVec p = QVec(ray.o) + tRef * QVec(ray.d);
+            Q rho = qsqrt(p.x * p.x + p.y * p.y);
+            QVec grad(2 * (rho - tc.major) * p.x / rho, 2 * (rho - tc.major) * p.y / rho, 2 * p.z);
+            Q dLen = norm(QVec(ray.d));
+            Q cosT = qabs(dot(grad, QVec(ray.d))) / (norm(grad) * dLen);
+            Q tErr = qabs(Q(hit.t) - tRef) * dLen * cosT / (kU * (on + scale));
+            st.maxTError = std::max(st.maxTError, D(tErr));
+            Q fv = 0, gv = 0;
+            torusF(QVec(hit.p), tc.major, tc.minor, fv, gv);
+            Q dist = qabs(fv) / gv / (kU * (on + scale));
+            st.maxDistError = std::max(st.maxDistError, D(dist));
+            if (D(tErr) > 256 || D(dist) > 256) st.fail("accuracy: " + desc.str());
+        }
+        // All crossings: same count as the reference on the whole chord
+        Real t4[4];
+        int nc = torusCrossings(ray, tc.major, tc.minor, t4, method);
+        ++crossingStats.rays;
+        const TorusReference& all = tc.refAll;
+        if (D(all.margin) < grazingMargin(on, scale)) {
+            ++crossingStats.grazing;
+            continue;
+        }
+        if (nc != static_cast<int>(all.roots.size())) {
+            (nc > static_cast<int>(all.roots.size()) ? crossingStats.falseHits
+                                                     : crossingStats.missed)++;
+            crossingStats.fail(desc.str());
+        }
+    }
+    return st;
+}
+
+void runTorusTest(bool hard) {
+    // 4e4 rays (1.5e4 thin/spindle); the __float128 reference costs about 40 us a ray and is
+    // shared by the three solvers
+    const int n = hard ? 15000 : 40000;
+    std::vector<TorusCase> cases = makeTorusCases(n, hard);
+    int badRef = 0;
+    for (const TorusCase& tc : cases) badRef += tc.refAll.badRoots;
+    CHECK(badRef == 0);
+    struct M {
+        const char* name;
+        QuarticMethod method;
+    } methods[] = {{"torus closed form", QuarticMethod::ClosedForm},
+                   {"torus Sturm", QuarticMethod::Sturm},
+                   {"torus Laguerre", QuarticMethod::Laguerre}};
+    for (const M& m : methods) {
+        ShapeStats cross;
+        std::string name = std::string(m.name) + (hard ? " (thin/spindle)" : "");
+        ShapeStats st = checkTorus(name.c_str(), cases, m.method, cross);
+        st.print();
+        std::printf("[raymarch]   all crossings: rays %d grazing %d fewer %d more %d\n", cross.rays,
+                    cross.grazing, cross.missed, cross.falseHits);
+        INFO(st.name << ": " << st.firstFailure << " | crossings: " << cross.firstFailure);
+        CHECK(st.missed == 0);
+        CHECK(st.falseHits == 0);
+        CHECK(st.nonFinite == 0);
+        CHECK(st.maxTError <= 256);
+        CHECK(st.maxDistError <= 256);
+        CHECK(cross.missed == 0);
+        CHECK(cross.falseHits == 0);
+        CHECK(st.refHits > n / 10);
+    }
+}
+
+}  // namespace
+
+TEST_CASE("Torus: closed form, Sturm and Laguerre against a __float128 reference",
+          "[raymarch][torus]") {
+    runTorusTest(false);
+}
+
+TEST_CASE("Torus: thin and spindle tori", "[raymarch][torus]") { runTorusTest(true); }
