@@ -16,7 +16,7 @@ namespace {
 struct RenderOptions {
     std::string scene;
     std::string output;
-    int width = 0, height = 0;  // 0: from the scene
+    int width = -1, height = -1;  // -1: from the scene
     int threads = 0;
     int samples = 1;
     bool quiet = false;
@@ -25,8 +25,8 @@ struct RenderOptions {
 
 int runRender(const RenderOptions& opt) {
     Scene scene = loadSceneArgument(opt.scene);
-    int width = opt.width > 0 ? opt.width : scene.image.width;
-    int height = opt.height > 0 ? opt.height : scene.image.height;
+    int width = opt.width != -1 ? opt.width : scene.image.width;
+    int height = opt.height != -1 ? opt.height : scene.image.height;
     if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
         throw InputError("--width and --height must be between 1 and 16384");
     if (opt.threads < 0) throw InputError("--threads must be >= 0");

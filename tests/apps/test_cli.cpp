@@ -485,3 +485,80 @@ TEST_CASE("examples: the programs write the committed scenes", "[cli][examples]"
     }
 }
 #endif
+
+TEST_CASE("cli: trace reports first hits with outward unit normals", "[cli][trace]") {
+    TempDir dir;
+    // A single wyvill point of radius 2 at the origin: the surface is the sphere of radius 1.
+    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    dir.write("rays.csv", "ox,oy,oz,dx,dy,dz\n0,0,5,0,0,-2\n5,0.5,0,-1,0,0\n0,3,0,1,0,0\n0,0,0,0,1,0\n");
+    Result r = run(dir, "trace s.json --rays rays.csv");
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    std::string header;
+    std::vector<std::vector<double>> rows = parseCsv(r.out, header);
+    CHECK(header == "hit,t,px,py,pz,nx,ny,nz");
+    REQUIRE(rows.size() == 4);
+    // Along -z from z = 5 with |d| = 2: the sphere at z = 1, t = 2 in units of d.
+    CHECK(rows[0][0] == 1);
+    CHECK(std::fabs(rows[0][1] - 2) < 1e-12);
+    CHECK(std::fabs(rows[0][4] - 1) < 1e-12);
+    CHECK(std::fabs(rows[0][7] - 1) < 1e-7);
+    // Off-centre: x = sqrt(1 - 0.25) on the sphere, normal along the point.
+    CHECK(rows[1][0] == 1);
+    CHECK(std::fabs(rows[1][2] - std::sqrt(0.75)) < 1e-12);
+    CHECK(std::fabs(rows[1][5] - std::sqrt(0.75)) < 1e-7);
+    CHECK(std::fabs(std::hypot(rows[1][5], rows[1][6], rows[1][7]) - 1) < 1e-12);
+    // A miss: the other columns are empty.
+    CHECK(r.out.find("\n0,,,,,,,\n") != std::string::npos);
+    // From inside, the first hit with t > 0 is the exit, with the normal still outward.
+    CHECK(rows[3][0] == 1);
+    CHECK(std::fabs(rows[3][3] - 1) < 1e-12);
+    CHECK(std::fabs(rows[3][6] - 1) < 1e-7);
+}
+
+TEST_CASE("cli: trace and render refuse bad input", "[cli][trace][render]") {
+    TempDir dir;
+    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    dir.write("zero.csv", "0,0,5,0,0,0\n");
+    dir.write("short.csv", "0,0,5,0,0\n");
+    Result r = run(dir, "trace s.json --rays zero.csv -o out.csv");
+    CHECK(r.status == 2);
+    CHECK(oneLine(r.err));
+    CHECK(!exists(dir.file("out.csv")));
+    r = run(dir, "trace s.json --rays short.csv -o out.csv");
+    CHECK(r.status == 2);
+    CHECK(oneLine(r.err));
+    CHECK(r.err.find("short.csv:1") != std::string::npos);
+    CHECK(!exists(dir.file("out.csv")));
+    r = run(dir, "render s.json -o /nonexistent/dir/x.png --quiet");
+    CHECK(r.status == 2);
+    CHECK(oneLine(r.err));
+    r = run(dir, "render s.json -o x.png --width 0 --quiet");
+    CHECK(r.status == 2);
+    CHECK(oneLine(r.err));
+    CHECK(!exists(dir.file("x.png")));
+    r = run(dir, "render missing.json -o x.png --quiet");
+    CHECK(r.status == 2);
+    CHECK(!exists(dir.file("x.png")));
+}
+
+TEST_CASE("cli: render writes a PNG of the requested size", "[cli][render]") {
+    TempDir dir;
+    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    Result r = run(dir, "render s.json -o img.png --width 40 --height 30 --threads 1 --quiet");
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    CHECK(r.err.empty());
+    std::string png = readFile(dir.file("img.png"));
+    REQUIRE(png.size() > 33);
+    CHECK(png.compare(1, 3, "PNG") == 0);
+    // IHDR: width and height, big-endian, at bytes 16..23
+    auto be32 = [&](std::size_t i) {
+        return (unsigned(std::uint8_t(png[i])) << 24) | (unsigned(std::uint8_t(png[i + 1])) << 16) |
+               (unsigned(std::uint8_t(png[i + 2])) << 8) | unsigned(std::uint8_t(png[i + 3]));
+    };
+    CHECK(be32(16) == 40);
+    CHECK(be32(20) == 30);
+    std::vector<std::string> names = dir.entries();
+    CHECK(std::find(names.begin(), names.end(), "img.png.tmp") == names.end());
+}

@@ -236,3 +236,37 @@ TEST_CASE("secondary rays from an offset origin do not re-hit their surface", "[
     }
     CHECK(n > 100);
 }
+
+#include <blobtree/raymarch/render.h>
+
+TEST_CASE("a rendered sphere blob has the analytic silhouette", "[raymarch][render]") {
+    // One wyvill point: K(a) = 1/2 at a = 1/2, so with iso 0.5 the surface is the sphere of
+    // radius R/2 about the centre.
+    const Real R = 1.2;
+    const Vec3 c(0.3, -0.2, 0.1);
+    Program p = compile(point(c, R));
+    RenderSettings s;
+    s.width = 96;
+    s.height = 72;
+    s.threads = 2;
+    s.camera.eye = Vec3(0.5, 0.4, 4);
+    s.camera.target = c;
+    s.background = Vec3(0, 0, 1);
+    Image img = render(p, s);
+    int checked = 0;
+    for (int y = 0; y < s.height; ++y)
+        for (int x = 0; x < s.width; ++x) {
+            Ray ray = s.camera.ray(x + 0.5, y + 0.5, s.width, s.height);
+            // Distance from the centre to the ray's line, in long double
+            Eigen::Matrix<long double, 3, 1> o = ray.o.cast<long double>(), d = ray.d.cast<long double>(),
+                                               cc = c.cast<long double>();
+            long double dist = (cc - o).cross(d).norm() / d.norm();
+            long double margin = dist - R / 2;
+            if (std::fabs(double(margin)) < 1e-9) continue;  // grazing: either answer is right
+            bool hit = (img.pixel(x, y) - Vec3(0, 0, 1)).norm() > 0;
+            INFO("pixel " << x << "," << y << " margin " << double(margin));
+            REQUIRE(hit == (margin < 0));
+            ++checked;
+        }
+    CHECK(checked > s.width * s.height - 10);
+}
