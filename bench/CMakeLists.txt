@@ -18,3 +18,7 @@ endforeach()
 add_executable(bench_povray bench_povray.cpp)
 target_link_libraries(bench_povray PRIVATE blobtree::raymarch blobtree_options)
 target_compile_definitions(bench_povray PRIVATE BLOBTREE_BENCH_FLAGS="${BLOBTREE_BENCH_FLAGS}")
+
+add_executable(bench_rays bench_rays.cpp)
+target_link_libraries(bench_rays PRIVATE blobtree::raymarch blobtree_options)
+target_compile_definitions(bench_rays PRIVATE BLOBTREE_BENCH_FLAGS="${BLOBTREE_BENCH_FLAGS}")

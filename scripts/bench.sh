@@ -8,6 +8,11 @@ cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DBLOBTREE_BUILD_BENCHMARK
     -DBLOBTREE_BUILD_TESTS=OFF > /dev/null
 cmake --build "$BUILD_DIR" -j "$(nproc)" > /dev/null
 "$BUILD_DIR/bench/bench_eval"
+"$BUILD_DIR/bench/bench_rays" --csv "$BUILD_DIR/rays.csv"
+if command -v gnuplot > /dev/null; then
+    gnuplot -e "csv='$BUILD_DIR/rays.csv'; out='docs/images/rays_time_error.png'" bench/plot_rays.gnuplot
+fi
+"$BUILD_DIR/bench/raymarch/bench_raytests"
 if command -v povray > /dev/null; then
     "$BUILD_DIR/bench/bench_povray"
 else
