@@ -18,8 +18,11 @@ bool isPiecewisePolynomial(const Program& program) {
     int degree = 0;
     for (const detail::PrimGroup& g : t.prims) {
         if (g.op != detail::GroupOp::Sum) return false;
-        for (std::size_t m = 0; m < g.size(); ++m)
-            if (g.skel[m] != SkeletonType::Point) return false;
+        for (std::size_t m = 0; m < g.size(); ++m) {
+            SkeletonType k = g.skel[m];
+            if (k != SkeletonType::Point && k != SkeletonType::Segment && k != SkeletonType::Box)
+                return false;
+        }
         for (const Kernel& k : g.kernels) {
             if (!k.isPolynomial()) return false;
             Real c[17];
@@ -61,20 +64,102 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
         Vec3 og = g.frame == 0 ? o : tape.frames[g.frame].localFromTape.apply(o);
         Vec3 dg = g.frame == 0 ? d : Vec3(tape.frames[g.frame].localFromTape.A * d);
         Vec3 invD = dg.cwiseInverse();
-        const Real a = dg.squaredNorm(), invA = 1 / a;
-        auto consider = [&](std::uint32_t m) {
-            // Support interval: |w + t dg|^2 < R^2 uCut, w = og - c. The ends need no great
-            // accuracy: a polynomial kernel vanishes to order k at its support's edge.
-            Vec3 w = og - g.points[g.skelIndex[m]];
-            Real r2 = g.uCut[m] / g.invR2[m];
-            Real hb = w.dot(dg);                       // half of b
-            Real disc = hb * hb - a * (w.squaredNorm() - r2);  // quarter discriminant
-            if (!(disc > 0)) return;
-            Real root = std::sqrt(disc);
-            Real t0 = std::max((-hb - root) * invA, tMin);
-            Real t1 = std::min((-hb + root) * invA, tMax);
+        // One piece of a primitive's squared distance along the ray, |w + t dp|^2 on
+        // [lo, hi]: its part inside the support |w + t dp|^2 < r2 becomes an entry. The ends
+        // need no great accuracy: a polynomial kernel vanishes to order k at the support's edge.
+        auto addPiece = [&](std::uint32_t m, const Vec3& w, const Vec3& dp, Real lo, Real hi, Real r2) {
+            lo = std::max(lo, tMin);
+            hi = std::min(hi, tMax);
+            if (!(lo < hi)) return;
+            Real a = dp.squaredNorm();
+            Real t0, t1;
+            if (a == 0) {
+                if (!(w.squaredNorm() < r2)) return;
+                t0 = lo;
+                t1 = hi;
+            } else {
+                Real hb = w.dot(dp);                               // half of b
+                Real disc = hb * hb - a * (w.squaredNorm() - r2);  // quarter discriminant
+                if (!(disc > 0)) return;
+                Real root = std::sqrt(disc);
+                t0 = std::max((-hb - root) / a, lo);
+                t1 = std::min((-hb + root) / a, hi);
+            }
             if (!(t0 < t1)) return;
-            m_entries.push_back(Entry{t0, t1, gi, m, w, dg});
+            m_entries.push_back(Entry{t0, t1, gi, m, w, dp});
+        };
+        auto consider = [&](std::uint32_t m) {
+            Real r2 = g.uCut[m] / g.invR2[m];
+            std::uint32_t si = g.skelIndex[m];
+            switch (g.skel[m]) {
+                case SkeletonType::Point: addPiece(m, og - g.points[si], dg, tMin, tMax, r2); break;
+                case SkeletonType::Segment: {
+                    // Closest point: a for s < 0, b for s > 1, the line between; s is linear in t
+                    const SegmentSkeleton& sg = g.segments[si];
+                    Vec3 e = sg.b - sg.a, wa = og - sg.a;
+                    Real l2 = e.squaredNorm(), de = dg.dot(e), we = wa.dot(e);
+                    Vec3 eh = e / std::sqrt(l2);
+                    Vec3 wPerp = wa - wa.dot(eh) * eh, dPerp = dg - dg.dot(eh) * eh;
+                    if (de == 0) {
+                        Real sv = we / l2;
+                        if (sv < 0) addPiece(m, wa, dg, tMin, tMax, r2);
+                        else if (sv > 1) addPiece(m, og - sg.b, dg, tMin, tMax, r2);
+                        else addPiece(m, wPerp, dPerp, tMin, tMax, r2);
+                        break;
+                    }
+                    Real tA = -we / de, tB = (l2 - we) / de;  // s = 0 and s = 1
+                    if (de > 0) {
+                        addPiece(m, wa, dg, -kInfinity, tA, r2);
+                        addPiece(m, wPerp, dPerp, tA, tB, r2);
+                        addPiece(m, og - sg.b, dg, tB, kInfinity, r2);
+                    } else {
+                        addPiece(m, og - sg.b, dg, -kInfinity, tB, r2);
+                        addPiece(m, wPerp, dPerp, tB, tA, r2);
+                        addPiece(m, wa, dg, tA, kInfinity, r2);
+                    }
+                    break;
+                }
+                case SkeletonType::Box: {
+                    // Each axis is clamped below lo, above hi, or free: breakpoints where the ray
+                    // crosses the six planes; on each piece d^2 = |w + t dp| over the clamped axes
+                    const BoxSkeleton& bx = g.boxSkeletons[si];
+                    Real cuts[8];
+                    int nc = 0;
+                    cuts[nc++] = tMin;
+                    for (int i = 0; i < 3; ++i) {
+                        if (dg[i] == 0) continue;
+                        for (Real plane : {bx.lo[i], bx.hi[i]}) {
+                            Real tc = (plane - og[i]) / dg[i];
+                            if (tc > tMin && tc < tMax) cuts[nc++] = tc;
+                        }
+                    }
+                    for (int i = 2; i < nc; ++i)  // insertion sort of at most 6 cuts
+                        for (int j = i; j > 1 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
+                    cuts[nc++] = tMax;
+                    for (int k = 0; k + 1 < nc; ++k) {
+                        Real lo = cuts[k], hi = cuts[k + 1];
+                        if (!(hi > lo)) continue;
+                        // A point inside the piece, where every axis's state is the piece's
+                        Real mid = std::isfinite(hi)
+                                       ? (std::isfinite(lo) ? 0.5 * (lo + hi) : hi - std::max(Real(1), std::fabs(hi)))
+                                       : (std::isfinite(lo) ? lo + std::max(Real(1), std::fabs(lo)) : 0);
+                        Vec3 w = Vec3::Zero(), dp = Vec3::Zero();
+                        for (int i = 0; i < 3; ++i) {
+                            Real x = og[i] + mid * dg[i];
+                            if (x < bx.lo[i]) {
+                                w[i] = og[i] - bx.lo[i];
+                                dp[i] = dg[i];
+                            } else if (x > bx.hi[i]) {
+                                w[i] = og[i] - bx.hi[i];
+                                dp[i] = dg[i];
+                            }
+                        }
+                        addPiece(m, w, dp, lo, hi, r2);
+                    }
+                    break;
+                }
+                default: break;  // not reached: isPiecewisePolynomial checked the skeletons
+            }
         };
         if (g.bvh.empty()) {
             for (std::uint32_t m = 0; m < g.size(); ++m) consider(m);

@@ -145,7 +145,16 @@ TEST_CASE("exact and generic paths agree on polynomial scenes", "[raymarch][blob
         for (int i = 0; i < n; ++i) {
             KernelSpec k = r.integer(0, 1) ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(1, 6));
             Real s = r.integer(0, 4) == 0 ? -0.5 : r.uniform(0.5, 1.5);
-            prims.push_back(point(r.vec(2), r.uniform(0.4, 1.2), s, k));
+            Real R = r.uniform(0.4, 1.2);
+            Vec3 c = r.vec(2);
+            switch (r.integer(0, 2)) {
+                case 0: prims.push_back(point(c, R, s, k)); break;
+                case 1: prims.push_back(segment(c, c + r.vec(1) + Vec3(0.2, 0, 0), R, s, k)); break;
+                default:
+                    prims.push_back(box(c, c + Vec3(r.uniform(0, 0.8), r.uniform(0, 0.8), r.uniform(0, 0.8)),
+                                        R, s, k));
+                    break;
+            }
         }
         Tree t = sum(prims);
         if (seed % 2 == 0) t = t.transformed(r.affine());
@@ -160,6 +169,7 @@ TEST_CASE("exact and generic paths agree on polynomial scenes", "[raymarch][blob
         if (!p.bounds().isFinite()) continue;
         for (int k = 0; k < 100; ++k) {
             Ray ray = randomRay(r, p.bounds());
+            if (k % 10 == 0) ray.d = Vec3::UnitX() * ray.d.norm();  // parallel to box faces
             BlobHit he, hg;
             bool ge = be.closestHit(ray, 0, kInfinity, he);
             bool gg = bg.closestHit(ray, 0, kInfinity, hg);

@@ -2,9 +2,11 @@
 /// @file ray_spans.h
 /// The field along a ray as a piecewise polynomial, for exact ray intersection.
 ///
-/// Along the ray o + t d the squared distance to a point is quadratic in t, so a kernel that is a
-/// polynomial in d^2 (`poly`, `wyvill`) makes each primitive's contribution a polynomial in t
-/// between the entry and exit of its support. The supports the ray crosses (found through the
+/// Along the ray o + t d the squared distance to a point is quadratic in t; to a segment or a
+/// box it is piecewise quadratic, with breakpoints where the closest feature changes (where the
+/// projection onto the segment leaves [0, 1]; where the ray crosses the box's planes). So a
+/// kernel that is a polynomial in d^2 (`poly`, `wyvill`) makes each primitive's contribution a
+/// piecewise polynomial in t inside its support. The supports the ray crosses (found through the
 /// program's BVHs) split the ray into spans with a fixed active set; on each span the field is
 /// one polynomial, returned here in the local variable s = t - t0 for accuracy.
 
@@ -24,8 +26,8 @@ struct PolynomialSpan {
     int active = 0;  ///< primitives contributing on the span
 };
 
-/// True if the exact path applies: the program is a sum (through transforms) of point
-/// primitives with polynomial kernels, and no other node.
+/// True if the exact path applies: the program is a sum (through transforms) of point, segment
+/// and box primitives with polynomial kernels, and no other node.
 bool isPiecewisePolynomial(const Program& program);
 
 /// Spans of a ray, front to back. Holds per-thread scratch; reuse it across rays.
@@ -44,8 +46,8 @@ private:
     struct Entry {
         Real te, tx;
         std::uint32_t group, member;
-        Vec3 w0;  ///< frame origin minus the skeleton point
-        Vec3 d;   ///< frame direction
+        Vec3 w0;  ///< d^2 = |w0 + t d|^2 on [te, tx]
+        Vec3 d;
     };
     Program m_program;
     std::vector<Entry> m_entries;         ///< sorted by entry time te
