@@ -37,6 +37,9 @@ void addInfoCommand(CLI::App& parent, std::vector<Subcommand>& commands);
 void addEvalCommand(CLI::App& parent, std::vector<Subcommand>& commands);
 void addTraceCommand(CLI::App& parent, std::vector<Subcommand>& commands);
 void addRenderCommand(CLI::App& parent, std::vector<Subcommand>& commands);
+void addMeshCommand(CLI::App& parent, std::vector<Subcommand>& commands);
+void addSampleCommand(CLI::App& parent, std::vector<Subcommand>& commands);
+void addVerifyCommand(CLI::App& parent, std::vector<Subcommand>& commands);
 
 /// The name of an input in messages: "<stdin>" for "-".
 std::string displayName(const std::string& path);

@@ -4,6 +4,8 @@
 
 #include <iostream>
 
+#include <blobtree/polygonize/errors.h>
+
 #include "cli_common.h"
 
 namespace {
@@ -37,6 +39,9 @@ int main(int argc, char** argv) {
         addEvalCommand(app, commands);
         addTraceCommand(app, commands);
         addRenderCommand(app, commands);
+        addMeshCommand(app, commands);
+        addSampleCommand(app, commands);
+        addVerifyCommand(app, commands);
         try {
             app.parse(argc, argv);
         } catch (const CLI::ParseError& e) {
@@ -50,6 +55,10 @@ int main(int argc, char** argv) {
     } catch (const SceneError& e) {
         return report(e.what(), kExitBadInput);
     } catch (const InputError& e) {
+        return report(e.what(), kExitBadInput);
+    } catch (const IoError& e) {
+        return report(e.what(), kExitBadInput);
+    } catch (const ResourceLimitError& e) {
         return report(e.what(), kExitBadInput);
     } catch (const InvalidArgument& e) {
         return report(e.field().empty() ? std::string(e.what()) : e.field() + ": " + e.what(),

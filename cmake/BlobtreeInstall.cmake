@@ -1,6 +1,18 @@
 include(CMakePackageConfigHelpers)
 set(BLOBTREE_CMAKE_DIR lib/cmake/blobtree)
 install(EXPORT blobtreeTargets NAMESPACE blobtree:: DESTINATION ${BLOBTREE_CMAKE_DIR})
+# Dependencies of the optional adapters, for the exported config
+set(BLOBTREE_EXTRA_DEPENDENCIES "")
+if(TARGET blobtree_vdb)
+    string(APPEND BLOBTREE_EXTRA_DEPENDENCIES
+        "list(APPEND CMAKE_MODULE_PATH \"${BLOBTREE_OPENVDB_MODULE_DIR}\")\n"
+        "set(_blobtree_shared \${BUILD_SHARED_LIBS})\n"
+        "find_dependency(OpenVDB)\n"
+        "set(BUILD_SHARED_LIBS \${_blobtree_shared})\n")
+endif()
+if(TARGET blobtree_openmesh)
+    string(APPEND BLOBTREE_EXTRA_DEPENDENCIES "find_dependency(OpenMesh)\n")
+endif()
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/blobtreeConfig.cmake.in
     ${PROJECT_BINARY_DIR}/blobtreeConfig.cmake INSTALL_DESTINATION ${BLOBTREE_CMAKE_DIR})
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/blobtreeConfigVersion.cmake

@@ -1,0 +1,257 @@
+#include <blobtree/polygonize/indexed_mesh.h>
+
+#include <algorithm>
+#include <numeric>
+
+namespace blobtree {
+
+namespace {
+
+/// Union-find with path halving.
+struct DisjointSets {
+    std::vector<std::uint32_t> parent;
+    explicit DisjointSets(std::size_t n) : parent(n) {
+        std::iota(parent.begin(), parent.end(), std::uint32_t(0));
+    }
+    std::uint32_t find(std::uint32_t x) {
+        while (parent[x] != x) {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        return x;
+    }
+    void unite(std::uint32_t a, std::uint32_t b) {
+        a = find(a);
+        b = find(b);
+        if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+};
+
+bool validTriangle(const MeshTriangle& t, std::size_t n) {
+    return t[0] < n && t[1] < n && t[2] < n;
+}
+
+bool repeatedIndex(const MeshTriangle& t) { return t[0] == t[1] || t[1] == t[2] || t[0] == t[2]; }
+
+}  // namespace
+
+long long MeshTopology::genus() const {
+    if (!closedManifold() || eulerCharacteristic % 2 != 0) return -1;
+    return static_cast<long long>(components) - eulerCharacteristic / 2;
+}
+
+MeshTopology analyzeMesh(const IndexedMesh& mesh) {
+    MeshTopology topo;
+    const std::size_t nPoints = mesh.points.size();
+
+    // Collect the triangles that take part in the connectivity
+    std::vector<std::uint32_t> faces;
+    faces.reserve(mesh.triangles.size());
+    std::vector<char> used(nPoints, 0);
+    for (std::uint32_t f = 0; f < mesh.triangles.size(); ++f) {
+        const MeshTriangle& t = mesh.triangles[f];
+        if (!validTriangle(t, nPoints)) {
+            ++topo.invalidIndices;
+            continue;
+        }
+        const Vec3& a = mesh.points[t[0]];
+        const Vec3& b = mesh.points[t[1]];
+        const Vec3& c = mesh.points[t[2]];
+        Vec3 n = (b - a).cross(c - a);
+        if (repeatedIndex(t) || n.squaredNorm() == 0) ++topo.degenerateTriangles;
+        if (repeatedIndex(t)) continue;
+        faces.push_back(f);
+        for (std::uint32_t v : t) used[v] = 1;
+    }
+    topo.triangles = faces.size();
+    for (char u : used) topo.vertices += u ? 1 : 0;
+    topo.unusedVertices = nPoints - topo.vertices;
+
+    // Edges: sort directed half-edges by their undirected key
+    struct HalfEdge {
+        std::uint64_t key;
+        bool forward;  // stored as (lo, hi) in the triangle's order
+    };
+    std::vector<HalfEdge> halfEdges;
+    halfEdges.reserve(3 * faces.size());
+    for (std::uint32_t f : faces) {
+        const MeshTriangle& t = mesh.triangles[f];
+        for (int i = 0; i < 3; ++i) {
+            std::uint32_t a = t[i], b = t[(i + 1) % 3];
+            std::uint32_t lo = std::min(a, b), hi = std::max(a, b);
+            halfEdges.push_back({(std::uint64_t(lo) << 32) | hi, a < b});
+        }
+    }
+    std::sort(halfEdges.begin(), halfEdges.end(),
+              [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; });
+    for (std::size_t i = 0; i < halfEdges.size();) {
+        std::size_t j = i;
+        while (j < halfEdges.size() && halfEdges[j].key == halfEdges[i].key) ++j;
+        std::size_t n = j - i;
+        ++topo.edges;
+        if (n == 1) ++topo.boundaryEdges;
+        if (n >= 3) ++topo.nonManifoldEdges;
+        if (n == 2 && halfEdges[i].forward == halfEdges[i + 1].forward) ++topo.misorientedEdges;
+        i = j;
+    }
+
+    // Vertex fans: wedges (v; a, b) grouped by v, linked through shared neighbours
+    struct Wedge {
+        std::uint32_t v, a, b;
+    };
+    std::vector<Wedge> wedges;
+    wedges.reserve(3 * faces.size());
+    for (std::uint32_t f : faces) {
+        const MeshTriangle& t = mesh.triangles[f];
+        for (int i = 0; i < 3; ++i) wedges.push_back({t[i], t[(i + 1) % 3], t[(i + 2) % 3]});
+    }
+    std::sort(wedges.begin(), wedges.end(),
+              [](const Wedge& x, const Wedge& y) { return x.v < y.v; });
+    std::vector<std::uint32_t> neighbours;
+    for (std::size_t i = 0; i < wedges.size();) {
+        std::size_t j = i;
+        while (j < wedges.size() && wedges[j].v == wedges[i].v) ++j;
+        std::size_t n = j - i;
+        // Union-find over the wedges of this vertex, keyed by neighbour vertex
+        DisjointSets sets(n);
+        neighbours.clear();
+        for (std::size_t k = 0; k < n; ++k) {
+            neighbours.push_back(wedges[i + k].a);
+            neighbours.push_back(wedges[i + k].b);
+        }
+        std::vector<std::uint32_t> order(neighbours.size());
+        std::iota(order.begin(), order.end(), std::uint32_t(0));
+        std::sort(order.begin(), order.end(),
+                  [&](std::uint32_t x, std::uint32_t y) { return neighbours[x] < neighbours[y]; });
+        for (std::size_t k = 1; k < order.size(); ++k)
+            if (neighbours[order[k]] == neighbours[order[k - 1]])
+                sets.unite(order[k] / 2, order[k - 1] / 2);
+        std::size_t groups = 0;
+        for (std::uint32_t k = 0; k < n; ++k) groups += sets.find(k) == k ? 1 : 0;
+        if (groups > 1) ++topo.nonManifoldVertices;
+        i = j;
+    }
+
+    // Connected components through shared vertices
+    DisjointSets comps(nPoints);
+    for (std::uint32_t f : faces) {
+        const MeshTriangle& t = mesh.triangles[f];
+        comps.unite(t[0], t[1]);
+        comps.unite(t[1], t[2]);
+    }
+    for (std::uint32_t v = 0; v < nPoints; ++v)
+        if (used[v] && comps.find(v) == v) ++topo.components;
+
+    topo.eulerCharacteristic = static_cast<long long>(topo.vertices) -
+                               static_cast<long long>(topo.edges) +
+                               static_cast<long long>(topo.triangles);
+
+    // Area and volume
+    long double area = 0;
+    for (std::uint32_t f : faces) {
+        const MeshTriangle& t = mesh.triangles[f];
+        area += 0.5L * static_cast<long double>(
+                           (mesh.points[t[1]] - mesh.points[t[0]])
+                               .cross(mesh.points[t[2]] - mesh.points[t[0]])
+                               .norm());
+    }
+    topo.area = static_cast<Real>(area);
+    topo.volume = meshVolume(mesh);
+    return topo;
+}
+
+Real meshVolume(const IndexedMesh& mesh) {
+    const std::size_t n = mesh.points.size();
+    if (n == 0) return 0;
+    // Sum around the centroid: the terms stay small for meshes far from the origin
+    Vec3 c = Vec3::Zero();
+    for (const Vec3& p : mesh.points) c += p;
+    c /= Real(n);
+    long double v = 0;
+    for (const MeshTriangle& t : mesh.triangles) {
+        if (!validTriangle(t, n)) continue;
+        Vec3 a = mesh.points[t[0]] - c, b = mesh.points[t[1]] - c, d = mesh.points[t[2]] - c;
+        v += static_cast<long double>(a.dot(b.cross(d)));
+    }
+    return static_cast<Real>(v / 6);
+}
+
+std::vector<Vec3> faceAreaNormals(const IndexedMesh& mesh) {
+    std::vector<Vec3> normals(mesh.points.size(), Vec3::Zero());
+    for (const MeshTriangle& t : mesh.triangles) {
+        if (!validTriangle(t, mesh.points.size())) continue;
+        Vec3 n = (mesh.points[t[1]] - mesh.points[t[0]]).cross(mesh.points[t[2]] - mesh.points[t[0]]);
+        for (std::uint32_t v : t) normals[v] += n;
+    }
+    for (Vec3& n : normals) {
+        Real len = n.norm();
+        n = len > 0 ? Vec3(n / len) : Vec3::Zero();
+    }
+    return normals;
+}
+
+std::size_t weldIdenticalPoints(IndexedMesh& mesh) {
+    const std::size_t n = mesh.points.size();
+    std::vector<std::uint32_t> order(n);
+    std::iota(order.begin(), order.end(), std::uint32_t(0));
+    auto less = [&](std::uint32_t a, std::uint32_t b) {
+        const Vec3& p = mesh.points[a];
+        const Vec3& q = mesh.points[b];
+        if (p.x() != q.x()) return p.x() < q.x();
+        if (p.y() != q.y()) return p.y() < q.y();
+        if (p.z() != q.z()) return p.z() < q.z();
+        return a < b;
+    };
+    std::sort(order.begin(), order.end(), less);
+
+    // Each run of equal points maps to the run's first member
+    std::vector<std::uint32_t> rep(n);
+    for (std::size_t i = 0; i < n;) {
+        std::size_t j = i;
+        while (j < n && mesh.points[order[j]] == mesh.points[order[i]]) ++j;
+        std::uint32_t r = *std::min_element(order.begin() + std::ptrdiff_t(i),
+                                            order.begin() + std::ptrdiff_t(j));
+        for (std::size_t k = i; k < j; ++k) rep[order[k]] = r;
+        i = j;
+    }
+
+    // Keep the used representatives, in their original order
+    std::vector<char> keep(n, 0);
+    for (MeshTriangle& t : mesh.triangles)
+        for (std::uint32_t& v : t)
+            if (v < n) {
+                v = rep[v];
+                keep[v] = 1;
+            }
+    std::vector<std::uint32_t> newIndex(n, 0);
+    std::vector<Vec3> points, normals;
+    const bool hasNormals = mesh.hasNormals();
+    std::vector<Vec3> normalSum;
+    if (hasNormals) {
+        normalSum.assign(n, Vec3::Zero());
+        for (std::size_t v = 0; v < n; ++v) normalSum[rep[v]] += mesh.normals[v];
+    }
+    for (std::uint32_t v = 0; v < n; ++v) {
+        if (!keep[v]) continue;
+        newIndex[v] = std::uint32_t(points.size());
+        points.push_back(mesh.points[v]);
+        if (hasNormals) {
+            Real len = normalSum[v].norm();
+            normals.push_back(len > 0 ? Vec3(normalSum[v] / len) : mesh.normals[v]);
+        }
+    }
+    for (MeshTriangle& t : mesh.triangles)
+        for (std::uint32_t& v : t)
+            if (v < n) v = newIndex[v];
+    std::size_t removed = n - points.size();
+    mesh.points = std::move(points);
+    if (hasNormals) mesh.normals = std::move(normals);
+    else mesh.normals.clear();
+    return removed;
+}
+
+void flipOrientation(IndexedMesh& mesh) {
+    for (MeshTriangle& t : mesh.triangles) std::swap(t[1], t[2]);
+}
+
+}  // namespace blobtree
