@@ -562,3 +562,36 @@ TEST_CASE("cli: render writes a PNG of the requested size", "[cli][render]") {
     std::vector<std::string> names = dir.entries();
     CHECK(std::find(names.begin(), names.end(), "img.png.tmp") == names.end());
 }
+
+TEST_CASE("cli: mesh, verify and sample a blob; bad input exits 2 and writes nothing", "[cli][mesh]") {
+    TempDir dir;
+    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    Result r = run(dir, "mesh s.json -o m.obj --resolution 24 --quiet");
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    REQUIRE(exists(dir.file("m.obj")));
+    r = run(dir, "verify s.json --mesh m.obj --rays 256");
+    REQUIRE(r.status == 0);
+    nlohmann::json j = nlohmann::json::parse(r.out);
+    CHECK(j["topology"]["boundary_edges"] == 0);
+    CHECK(j["topology"]["non_manifold_edges"] == 0);
+    CHECK(j["topology"]["euler_characteristic"] == 2);
+    // The sphere of radius 1; vertices are written in single precision by OpenMesh's writers.
+    CHECK(j["vertex_distance"]["max"].get<double>() < 1e-6);
+    CHECK(j["rays"]["agreement"].get<double>() > 0.99);
+    r = run(dir, "sample s.json -o f.vdb --resolution 24 --quiet");
+    REQUIRE(r.status == 0);
+    CHECK(exists(dir.file("f.vdb")));
+    for (const char* args : {"mesh s.json -o m.xyz --quiet", "mesh s.json -o nodir/m.obj --quiet",
+                             "mesh s.json -o m2.obj --voxel-size -1 --quiet",
+                             "sample s.json -o nodir/f.vdb --quiet", "verify s.json --mesh missing.obj",
+                             "mesh s.json -o m3.obj --voxel-size 1e-9 --quiet"}) {
+        Result bad = run(dir, args);
+        INFO(args << ": " << bad.err);
+        CHECK(bad.status == 2);
+        CHECK(oneLine(bad.err));
+    }
+    CHECK(!exists(dir.file("m2.obj")));
+    CHECK(!exists(dir.file("m3.obj")));
+    for (const std::string& n : dir.entries()) CHECK(n.find(".tmp") == std::string::npos);
+}
