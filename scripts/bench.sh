@@ -13,6 +13,16 @@ if command -v gnuplot > /dev/null; then
     gnuplot -e "csv='$BUILD_DIR/rays.csv'; out='docs/images/rays_time_error.png'" bench/plot_rays.gnuplot
 fi
 "$BUILD_DIR/bench/raymarch/bench_raytests"
+# Meshing: with Blender's metaballs if blender is installed (apt-get install blender)
+if command -v blender > /dev/null; then
+    (cd "$BUILD_DIR" && bench/polygonize/bench_polygonize --blender)
+else
+    (cd "$BUILD_DIR" && bench/polygonize/bench_polygonize)
+fi
+if command -v gnuplot > /dev/null; then
+    gnuplot -e "csv='$BUILD_DIR/bench_polygonize.csv'; out='docs/images/meshing_time_error.png'" \
+        bench/polygonize/plot_meshing.gnuplot
+fi
 if command -v povray > /dev/null; then
     "$BUILD_DIR/bench/bench_povray"
 else
