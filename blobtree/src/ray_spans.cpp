@@ -6,6 +6,11 @@
 
 namespace blobtree {
 
+namespace {
+/// Convex polygons with more vertices than this take the generic path (3 planes per edge).
+constexpr std::size_t kMaxExactPolygon = 16;
+}  // namespace
+
 bool isPiecewisePolynomial(const Program& program) {
     const detail::ProgramData& d = program.data();
     if (d.tapes.size() != 1) return false;
@@ -20,8 +25,12 @@ bool isPiecewisePolynomial(const Program& program) {
         if (g.op != detail::GroupOp::Sum) return false;
         for (std::size_t m = 0; m < g.size(); ++m) {
             SkeletonType k = g.skel[m];
-            if (k != SkeletonType::Point && k != SkeletonType::Segment && k != SkeletonType::Box)
-                return false;
+            if (k == SkeletonType::Circle) return false;  // d^2 involves sqrt(x^2 + y^2)
+            if (k == SkeletonType::Polygon) {
+                // Exact only where the closest feature changes on planes: convex polygons
+                const PolygonSkeleton& poly = g.polygons[g.skelIndex[m]];
+                if (!poly.convex || poly.vertices.size() > kMaxExactPolygon) return false;
+            }
         }
         for (const Kernel& k : g.kernels) {
             if (!k.isPolynomial()) return false;
@@ -87,6 +96,80 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
             }
             if (!(t0 < t1)) return;
             m_entries.push_back(Entry{t0, t1, gi, m, w, dp});
+        };
+        // A filled convex polygon (a triangle included): the closest feature (the face, an edge,
+        // a vertex) changes only where the ray crosses the plane through an edge along the
+        // normal, or the planes normal to an edge at its ends (the Voronoi regions' walls).
+        auto convexPolygonPieces = [&](std::uint32_t m, const Vec3* v, int n, const Vec3& nrm, Real r2) {
+            Real cuts[3 * kMaxExactPolygon + 2];
+            int nc = 0;
+            cuts[nc++] = tMin;
+            auto cut = [&](const Vec3& p, const Vec3& normal) {
+                Real dn = dg.dot(normal);
+                if (dn == 0) return;
+                Real tc = (p - og).dot(normal) / dn;
+                if (tc > tMin && tc < tMax) cuts[nc++] = tc;
+            };
+            for (int i = 0; i < n; ++i) {
+                const Vec3& p = v[i];
+                const Vec3& q = v[(i + 1) % n];
+                Vec3 e = q - p;
+                cut(p, e.cross(nrm));
+                cut(p, e);
+                cut(q, e);
+            }
+            for (int i = 2; i < nc; ++i)  // insertion sort of the cuts
+                for (int j = i; j > 1 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
+            cuts[nc++] = tMax;
+            // Orientation of the edge planes: outward is away from the centroid
+            Vec3 centroid = Vec3::Zero();
+            for (int i = 0; i < n; ++i) centroid += v[i];
+            centroid /= n;
+            for (int k = 0; k + 1 < nc; ++k) {
+                Real lo = cuts[k], hi = cuts[k + 1];
+                if (!(hi > lo)) continue;
+                Real mid = std::isfinite(hi)
+                               ? (std::isfinite(lo) ? 0.5 * (lo + hi) : hi - std::max(Real(1), std::fabs(hi)))
+                               : (std::isfinite(lo) ? lo + std::max(Real(1), std::fabs(lo)) : 0);
+                Vec3 x = og + mid * dg;
+                // Face region: inside every edge's plane
+                bool inside = true;
+                for (int i = 0; i < n && inside; ++i) {
+                    Vec3 e = v[(i + 1) % n] - v[i];
+                    Vec3 out = e.cross(nrm);
+                    if (out.dot(centroid - v[i]) > 0) out = -out;
+                    inside = (x - v[i]).dot(out) <= 0;
+                }
+                if (inside) {
+                    Real h0 = nrm.dot(og - v[0]), hd = nrm.dot(dg);
+                    addPiece(m, h0 * nrm, hd * nrm, lo, hi, r2);
+                    continue;
+                }
+                // Otherwise the nearest edge, or one of its ends
+                int best = 0;
+                Real bestD = kInfinity, bestL = 0;
+                for (int i = 0; i < n; ++i) {
+                    Vec3 e = v[(i + 1) % n] - v[i];
+                    Real l = std::min(Real(1), std::max(Real(0), (x - v[i]).dot(e) / e.squaredNorm()));
+                    Real dd = (x - v[i] - l * e).squaredNorm();
+                    if (dd < bestD) {
+                        bestD = dd;
+                        best = i;
+                        bestL = l;
+                    }
+                }
+                const Vec3& p = v[best];
+                const Vec3& q = v[(best + 1) % n];
+                if (bestL <= 0) {
+                    addPiece(m, og - p, dg, lo, hi, r2);
+                } else if (bestL >= 1) {
+                    addPiece(m, og - q, dg, lo, hi, r2);
+                } else {
+                    Vec3 eh = (q - p).normalized();
+                    Vec3 w = og - p;
+                    addPiece(m, w - w.dot(eh) * eh, dg - dg.dot(eh) * eh, lo, hi, r2);
+                }
+            }
         };
         auto consider = [&](std::uint32_t m) {
             Real r2 = g.uCut[m] / g.invR2[m];
@@ -156,6 +239,17 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
                         }
                         addPiece(m, w, dp, lo, hi, r2);
                     }
+                    break;
+                }
+                case SkeletonType::Triangle: {
+                    const TriangleSkeleton& tr = g.triangles[si];
+                    const Vec3 v[3] = {tr.a, tr.b, tr.c};
+                    convexPolygonPieces(m, v, 3, (tr.b - tr.a).cross(tr.c - tr.a).normalized(), r2);
+                    break;
+                }
+                case SkeletonType::Polygon: {
+                    const PolygonSkeleton& poly = g.polygons[si];
+                    convexPolygonPieces(m, poly.vertices.data(), int(poly.vertices.size()), poly.normal, r2);
                     break;
                 }
                 default: break;  // not reached: isPiecewisePolynomial checked the skeletons

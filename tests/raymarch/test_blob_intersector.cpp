@@ -147,8 +147,22 @@ TEST_CASE("exact and generic paths agree on polynomial scenes", "[raymarch][blob
             Real s = r.integer(0, 4) == 0 ? -0.5 : r.uniform(0.5, 1.5);
             Real R = r.uniform(0.4, 1.2);
             Vec3 c = r.vec(2);
-            switch (r.integer(0, 2)) {
+            switch (r.integer(0, 4)) {
                 case 0: prims.push_back(point(c, R, s, k)); break;
+                case 3:
+                    prims.push_back(triangle(c, c + r.vec(0.8) + Vec3(0.3, 0, 0), c + r.vec(0.8) + Vec3(0, 0.3, 0),
+                                             R, s, k));
+                    break;
+                case 4: {
+                    // A regular pentagon in a random plane (convex)
+                    Vec3 u = r.vec(1).normalized(), v = u.unitOrthogonal();
+                    std::vector<Vec3> vs;
+                    Real rad = r.uniform(0.2, 0.7);
+                    for (int j = 0; j < 5; ++j)
+                        vs.push_back(c + rad * (std::cos(2 * kPi * j / 5) * u + std::sin(2 * kPi * j / 5) * v));
+                    prims.push_back(polygon(vs, R, s, k));
+                    break;
+                }
                 case 1: prims.push_back(segment(c, c + r.vec(1) + Vec3(0.2, 0, 0), R, s, k)); break;
                 default:
                     prims.push_back(box(c, c + Vec3(r.uniform(0, 0.8), r.uniform(0, 0.8), r.uniform(0, 0.8)),

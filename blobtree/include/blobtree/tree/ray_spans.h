@@ -2,9 +2,12 @@
 /// @file ray_spans.h
 /// The field along a ray as a piecewise polynomial, for exact ray intersection.
 ///
-/// Along the ray o + t d the squared distance to a point is quadratic in t; to a segment or a
-/// box it is piecewise quadratic, with breakpoints where the closest feature changes (where the
-/// projection onto the segment leaves [0, 1]; where the ray crosses the box's planes). So a
+/// Along the ray o + t d the squared distance to a point is quadratic in t; to a segment, a box,
+/// a triangle or a convex polygon it is piecewise quadratic, with breakpoints where the closest
+/// feature changes (where the projection onto the segment leaves [0, 1]; where the ray crosses
+/// the box's planes; the walls of the polygon's Voronoi regions). Circles (d^2 holds
+/// sqrt(x^2 + y^2)) and non-convex polygons (bisectors of non-adjacent edges are curved) are
+/// not piecewise polynomial and take the generic path. So a
 /// kernel that is a polynomial in d^2 (`poly`, `wyvill`) makes each primitive's contribution a
 /// piecewise polynomial in t inside its support. The supports the ray crosses (found through the
 /// program's BVHs) split the ray into spans with a fixed active set; on each span the field is
@@ -26,8 +29,9 @@ struct PolynomialSpan {
     int active = 0;  ///< primitives contributing on the span
 };
 
-/// True if the exact path applies: the program is a sum (through transforms) of point, segment
-/// and box primitives with polynomial kernels, and no other node.
+/// True if the exact path applies: the program is a sum (through transforms) of point, segment,
+/// box, triangle and convex polygon (at most 16 vertices) primitives with polynomial kernels,
+/// and no other node.
 bool isPiecewisePolynomial(const Program& program);
 
 /// Spans of a ray, front to back. Holds per-thread scratch; reuse it across rays.
