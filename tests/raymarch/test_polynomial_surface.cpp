@@ -161,7 +161,7 @@ ShapeStats runPoly(const char* name, const std::vector<PolyCase>& cases,
 
 TEST_CASE("Polynomial surfaces: Laguerre and Sturm against a __float128 reference",
           "[raymarch][polynomial_surface]") {
-    const int n = 10000;
+    const int n = 100000;
     struct Shape {
         const char* name;
         std::vector<PolynomialTerm> terms;
