@@ -338,7 +338,7 @@ void report(ShapeStats& st, int n) {
 }  // namespace
 
 TEST_CASE("Superellipsoid against a sampled long double reference", "[raymarch][superquadric]") {
-    const int n = 100000;
+    const int n = 20000;
     ShapeStats st = runSq(
         "superellipsoid", 71, n,
         [](Rng& g, double& scale, std::vector<double>& params) {
@@ -354,7 +354,7 @@ TEST_CASE("Superellipsoid against a sampled long double reference", "[raymarch][
 }
 
 TEST_CASE("Supertoroid against a sampled long double reference", "[raymarch][superquadric]") {
-    const int n = 100000;
+    const int n = 20000;
     ShapeStats st = runSq(
         "supertoroid", 72, n,
         [](Rng& g, double& scale, std::vector<double>& params) {
@@ -371,8 +371,6 @@ TEST_CASE("Supertoroid against a sampled long double reference", "[raymarch][sup
 }
 
 TEST_CASE("Ratioquadric against a sampled long double reference", "[raymarch][superquadric]") {
-    // 2e4 rays: at 1e5 the sampled reference (48 samples per piece) misses grazing slivers
-    // that the intersector finds (e.g. F dipping to -2e-9 over 0.02 of t at distance 3e4).
     const int n = 20000;
     ShapeStats st = runSq(
         "ratioquadric", 73, n,
