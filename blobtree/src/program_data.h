@@ -153,17 +153,18 @@ void finishGroup(PrimGroup& g, int leafSize, std::size_t bvhAbove);
 
 // ---------------------------------------------------------------------------------------------
 
-template <typename F>
-void Bvh::forEachContaining(const Vec3& p, F&& f) const {
-    if (nodes.empty()) return;
+/// Depth-first walk of the nodes whose box passes @p test, calling @p f on their items.
+template <typename Test, typename F>
+void bvhWalk(const Bvh& bvh, Test&& test, F&& f) {
+    if (bvh.nodes.empty()) return;
     std::uint32_t stack[64];
     int sp = 0;
     std::uint32_t n = 0;
     for (;;) {
-        const Node& node = nodes[n];
-        if (node.box.contains(p)) {
+        const Bvh::Node& node = bvh.nodes[n];
+        if (test(node.box)) {
             if (node.count > 0) {
-                for (std::uint32_t i = 0; i < node.count; ++i) f(items[node.first + i]);
+                for (std::uint32_t i = 0; i < node.count; ++i) f(bvh.items[node.first + i]);
             } else {
                 stack[sp++] = node.first;
                 n = n + 1;
@@ -176,25 +177,13 @@ void Bvh::forEachContaining(const Vec3& p, F&& f) const {
 }
 
 template <typename F>
+void Bvh::forEachContaining(const Vec3& p, F&& f) const {
+    bvhWalk(*this, [&p](const AABB& b) { return b.contains(p); }, f);
+}
+
+template <typename F>
 void Bvh::forEachOverlapping(const AABB& b, F&& f) const {
-    if (nodes.empty()) return;
-    std::uint32_t stack[64];
-    int sp = 0;
-    std::uint32_t n = 0;
-    for (;;) {
-        const Node& node = nodes[n];
-        if (node.box.overlaps(b)) {
-            if (node.count > 0) {
-                for (std::uint32_t i = 0; i < node.count; ++i) f(items[node.first + i]);
-            } else {
-                stack[sp++] = node.first;
-                n = n + 1;
-                continue;
-            }
-        }
-        if (sp == 0) break;
-        n = stack[--sp];
-    }
+    bvhWalk(*this, [&b](const AABB& box) { return box.overlaps(b); }, f);
 }
 
 }  // namespace blobtree::detail

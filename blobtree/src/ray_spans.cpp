@@ -260,24 +260,13 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
             continue;
         }
         // BVH traversal with the slab test
-        std::uint32_t stack[64];
-        int sp = 0;
-        std::uint32_t n = 0;
-        for (;;) {
-            const detail::Bvh::Node& node = g.bvh.nodes[n];
-            Real t0 = tMin, t1 = tMax;
-            if (slab(node.box, og, invD, t0, t1)) {
-                if (node.count > 0) {
-                    for (std::uint32_t i = 0; i < node.count; ++i) consider(g.bvh.items[node.first + i]);
-                } else {
-                    stack[sp++] = node.first;
-                    n = n + 1;
-                    continue;
-                }
-            }
-            if (sp == 0) break;
-            n = stack[--sp];
-        }
+        detail::bvhWalk(
+            g.bvh,
+            [&](const AABB& box) {
+                Real t0 = tMin, t1 = tMax;
+                return slab(box, og, invD, t0, t1);
+            },
+            consider);
     }
     // Sort by entry time (insertion sort: a ray crosses few supports)
     auto byEntry = [](const Entry& x, const Entry& y) { return x.te < y.te; };

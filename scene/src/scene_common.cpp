@@ -31,67 +31,11 @@ SceneError::SceneError(std::string file, std::string path, std::string reason)
       m_path(std::move(path)),
       m_reason(std::move(reason)) {}
 
-const char* sceneSkeletonName(SkeletonType t) {
-    switch (t) {
-        case SkeletonType::Point:
-            return "point";
-        case SkeletonType::Segment:
-            return "segment";
-        case SkeletonType::Triangle:
-            return "triangle";
-        case SkeletonType::Polygon:
-            return "polygon";
-        case SkeletonType::Circle:
-            return "circle";
-        case SkeletonType::Box:
-            return "box";
-    }
-    return "?";
-}
+const char* sceneSkeletonName(SkeletonType t) { return skeletonName(t); }
 
-const char* sceneShapeName(ShapeType t) {
-    switch (t) {
-        case ShapeType::Sphere:
-            return "sphere";
-        case ShapeType::Cube:
-            return "cube";
-        case ShapeType::Torus:
-            return "torus";
-        case ShapeType::Cylinder:
-            return "cylinder";
-        case ShapeType::Paraboloid:
-            return "paraboloid";
-        case ShapeType::Hyperboloid:
-            return "hyperboloid";
-        case ShapeType::Quadric:
-            return "quadric";
-        case ShapeType::Superellipsoid:
-            return "superellipsoid";
-        case ShapeType::Supertoroid:
-            return "supertoroid";
-        case ShapeType::Ratioquadric:
-            return "ratioquadric";
-        case ShapeType::Polynomial:
-            return "polynomial";
-    }
-    return "?";
-}
+const char* sceneShapeName(ShapeType t) { return shapeName(t); }
 
-const char* sceneKernelName(KernelType t) {
-    switch (t) {
-        case KernelType::Wyvill:
-            return "wyvill";
-        case KernelType::Poly:
-            return "poly";
-        case KernelType::Metaball:
-            return "metaball";
-        case KernelType::Blinn:
-            return "blinn";
-        case KernelType::InverseSquare:
-            return "inverse_square";
-    }
-    return "?";
-}
+const char* sceneKernelName(KernelType t) { return kernelName(t); }
 
 Camera framingCamera(const AABB& bounds, Real aspect, Real fovDeg) {
     Camera cam;
