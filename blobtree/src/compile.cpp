@@ -509,7 +509,6 @@ private:
             }
         }
         t.result = m_values.back();
-        t.depth = m_info[root].callDepth;
         t.support = m_info[root].zeroSupport;
         return t;
     }

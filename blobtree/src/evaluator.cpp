@@ -149,7 +149,6 @@ Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* gra
                 v[c.out] = t.constants[c.a];
                 if (wantG) g[c.out].setZero();
                 break;
-            case Op::Frame: break;
             case Op::Prims: v[c.out] = evalPrims(t, t.prims[c.a], p, wantG ? &g[c.out] : nullptr); break;
             case Op::Instances:
                 v[c.out] = evalInstGroup(d, t.instGroups[c.a], p, wantG ? &g[c.out] : nullptr, s, depth);
@@ -304,7 +303,6 @@ void batchTape(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out, 
                 case Op::Const:
                     for (std::size_t i = 0; i < m; ++i) o[i] = t.constants[c.a];
                     break;
-                case Op::Frame: break;
                 case Op::Prims: batchPrims(t, t.prims[c.a], p, m, o); break;
                 case Op::Instances:
                     for (std::size_t i = 0; i < m; ++i)
@@ -438,7 +436,6 @@ Interval boundClause(const ProgramData& d, const Tape& t, const Clause& c, const
     const Interval twoIso(2 * d.params.iso);
     switch (c.op) {
         case Op::Const: return Interval(t.constants[c.a]);
-        case Op::Frame: return Interval(0);
         case Op::Prims: return boundPrims(t, t.prims[c.a], box);
         case Op::Instances: return boundInstGroup(d, t.instGroups[c.a], box, s, depth);
         case Op::Call: return boundInstance(d, (*d.instances)[c.a], box, s, depth);
@@ -508,8 +505,7 @@ Real lipTape(const ProgramData& d, std::uint32_t tape, const AABB& box, EvalScra
     for (const Clause& c : t.clauses) {
         Real r = 0;
         switch (c.op) {
-            case Op::Const:
-            case Op::Frame: r = 0; break;
+            case Op::Const: r = 0; break;
             case Op::Prims: r = lipPrims(t, t.prims[c.a], box); break;
             case Op::Instances: {
                 const InstGroup& g = t.instGroups[c.a];
@@ -626,7 +622,6 @@ Tape specializeTape(const ProgramData& d, const Tape& t, const AABB& box, EvalSc
     Tape nt;
     nt.frames = t.frames;
     nt.implicits = t.implicits;
-    nt.depth = t.depth;
     nt.support = t.support.intersection(box);
     std::vector<Val> cur(t.registers);
     std::vector<Interval> curIv(t.registers);
@@ -658,7 +653,6 @@ Tape specializeTape(const ProgramData& d, const Tape& t, const AABB& box, EvalSc
         Val result;
         switch (c.op) {
             case Op::Const: result = constant(t.constants[c.a]); break;
-            case Op::Frame: continue;
             case Op::Prims: {
                 const PrimGroup& g = t.prims[c.a];
                 AABB qbox = g.frame == 0 ? box : box.transformed(t.frames[g.frame].localFromTape);

@@ -95,7 +95,6 @@ struct InstGroup {
 
 enum class Op : std::uint8_t {
     Const,      ///< out = constant a (index into constants)
-    Frame,      ///< frame point a computed from the tape input
     Prims,      ///< out = group a (PrimGroup)
     Instances,  ///< out = group a (InstGroup)
     Call,       ///< out = instance a (unbounded support)
@@ -133,7 +132,6 @@ struct Tape {
     std::vector<Real> constants;
     std::uint32_t registers = 0;
     std::uint32_t result = 0;      ///< register holding the tape's value
-    int depth = 0;                 ///< sub-program call depth below this tape
     AABB support;                  ///< zero support in tape coordinates
 };
 

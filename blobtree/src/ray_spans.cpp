@@ -51,12 +51,21 @@ bool slab(const AABB& b, const Vec3& o, const Vec3& invD, Real& t0, Real& t1) {
         Real tNear = (b.lo[i] - o[i]) * invD[i];
         Real tFar = (b.hi[i] - o[i]) * invD[i];
         if (tNear > tFar) std::swap(tNear, tFar);
-        tFar *= 1 + 2 * gamma(3);
+        tFar *= tFar > 0 ? 1 + 2 * gamma(3) : 1 - 2 * gamma(3);  // conservative (Ize 2013)
         t0 = tNear > t0 ? tNear : t0;
         t1 = tFar < t1 ? tFar : t1;
         if (t0 > t1) return false;
     }
     return true;
+}
+
+/// A parameter strictly inside the piece [lo, hi] of a ray (either end may be infinite), where
+/// the closest feature is the piece's.
+Real insidePiece(Real lo, Real hi) {
+    if (std::isfinite(lo) && std::isfinite(hi)) return 0.5 * (lo + hi);
+    if (std::isfinite(hi)) return hi - std::max(Real(1), std::fabs(hi));
+    if (std::isfinite(lo)) return lo + std::max(Real(1), std::fabs(lo));
+    return 0;
 }
 
 }  // namespace
@@ -128,10 +137,7 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
             for (int k = 0; k + 1 < nc; ++k) {
                 Real lo = cuts[k], hi = cuts[k + 1];
                 if (!(hi > lo)) continue;
-                Real mid = std::isfinite(hi)
-                               ? (std::isfinite(lo) ? 0.5 * (lo + hi) : hi - std::max(Real(1), std::fabs(hi)))
-                               : (std::isfinite(lo) ? lo + std::max(Real(1), std::fabs(lo)) : 0);
-                Vec3 x = og + mid * dg;
+                Vec3 x = og + insidePiece(lo, hi) * dg;
                 // Face region: inside every edge's plane
                 bool inside = true;
                 for (int i = 0; i < n && inside; ++i) {
@@ -222,10 +228,7 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
                     for (int k = 0; k + 1 < nc; ++k) {
                         Real lo = cuts[k], hi = cuts[k + 1];
                         if (!(hi > lo)) continue;
-                        // A point inside the piece, where every axis's state is the piece's
-                        Real mid = std::isfinite(hi)
-                                       ? (std::isfinite(lo) ? 0.5 * (lo + hi) : hi - std::max(Real(1), std::fabs(hi)))
-                                       : (std::isfinite(lo) ? lo + std::max(Real(1), std::fabs(lo)) : 0);
+                        Real mid = insidePiece(lo, hi);
                         Vec3 w = Vec3::Zero(), dp = Vec3::Zero();
                         for (int i = 0; i < 3; ++i) {
                             Real x = og[i] + mid * dg[i];

@@ -1,4 +1,5 @@
 #include <blobtree/raymarch/blob_intersector.h>
+#include <blobtree/raymarch/slab.h>
 
 #include <algorithm>
 #include <cmath>
@@ -89,26 +90,6 @@ int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool fi
 // ---------------------------------------------------------------------------------------------
 // Intersector
 
-namespace {
-
-/// Slab test against a box (NaN-safe; a NaN slab does not narrow the interval).
-bool clipToBox(const AABB& b, const Ray& r, Real& t0, Real& t1) {
-    if (b.empty()) return false;
-    for (int i = 0; i < 3; ++i) {
-        Real inv = 1 / r.d[i];
-        Real tNear = (b.lo[i] - r.o[i]) * inv;
-        Real tFar = (b.hi[i] - r.o[i]) * inv;
-        if (tNear > tFar) std::swap(tNear, tFar);
-        tFar *= 1 + 2 * gamma(3);
-        t0 = tNear > t0 ? tNear : t0;
-        t1 = tFar < t1 ? tFar : t1;
-        if (t0 > t1) return false;
-    }
-    return true;
-}
-
-}  // namespace
-
 BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions& options)
     : m_program(program),
       m_options(options),
@@ -156,8 +137,8 @@ bool BlobIntersector::trace(const Ray& ray, Real tMin, Real tMax, Mode mode,
                             std::vector<BlobHit>* all, BlobHit* hit) {
     ++m_stats.rays;
     if (!ray.o.allFinite() || !ray.d.allFinite() || !(ray.d.squaredNorm() > 0)) return false;
-    Real t0 = tMin, t1 = tMax;
-    if (!clipToBox(m_clip, ray, t0, t1)) return false;
+    Real t0, t1;
+    if (m_clip.empty() || !intersectAABB(ray, m_clip, tMin, tMax, t0, t1)) return false;
     switch (m_options.method) {
         case IntersectMethod::SphereTrace:
             return mode == Mode::All ? false : traceSphere(ray, t0, t1, hit);
