@@ -70,231 +70,297 @@ Real insidePiece(Real lo, Real hi) {
 
 }  // namespace
 
-void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
-    const detail::ProgramData& pd = m_program.data();
-    const detail::Tape& tape = *pd.tapes[0];
-    m_entries.clear();
-    m_active.clear();
-    m_next = 0;
-    m_t = tMin;
-    for (std::uint32_t gi = 0; gi < tape.prims.size(); ++gi) {
-        const detail::PrimGroup& g = tape.prims[gi];
-        Vec3 og = g.frame == 0 ? o : tape.frames[g.frame].localFromTape.apply(o);
-        Vec3 dg = g.frame == 0 ? d : Vec3(tape.frames[g.frame].localFromTape.A * d);
-        Vec3 invD = dg.cwiseInverse();
-        // One piece of a primitive's squared distance along the ray, |w + t dp|^2 on
-        // [lo, hi]: its part inside the support |w + t dp|^2 < r2 becomes an entry. The ends
-        // need no great accuracy: a polynomial kernel vanishes to order k at the support's edge.
-        auto addPiece = [&](std::uint32_t m, const Vec3& w, const Vec3& dp, Real lo, Real hi, Real r2) {
-            lo = std::max(lo, tMin);
-            hi = std::min(hi, tMax);
-            if (!(lo < hi)) return;
-            Real a = dp.squaredNorm();
-            Real t0, t1;
-            if (a == 0) {
-                if (!(w.squaredNorm() < r2)) return;
-                t0 = lo;
-                t1 = hi;
-            } else {
-                Real hb = w.dot(dp);                               // half of b
-                Real disc = hb * hb - a * (w.squaredNorm() - r2);  // quarter discriminant
-                if (!(disc > 0)) return;
-                Real root = std::sqrt(disc);
-                t0 = std::max((-hb - root) / a, lo);
-                t1 = std::min((-hb + root) / a, hi);
-            }
-            if (!(t0 < t1)) return;
-            m_entries.push_back(Entry{t0, t1, gi, m, w, dp});
+void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
+    const detail::Tape& tape = *m_program.data().tapes[0];
+    const detail::PrimGroup& g = tape.prims[gi];
+    const Vec3& og = m_rays[gi].o;
+    const Vec3& dg = m_rays[gi].d;
+    const Real tMin = m_tMin, tMax = m_tMax;
+    // One piece of a primitive's squared distance along the ray, |w + t dp|^2 on
+    // [lo, hi]: its part inside the support |w + t dp|^2 < r2 becomes an entry. The ends
+    // need no great accuracy: a polynomial kernel vanishes to order k at the support's edge.
+    auto addPiece = [&](const Vec3& w, const Vec3& dp, Real lo, Real hi, Real r2) {
+        lo = std::max(lo, tMin);
+        hi = std::min(hi, tMax);
+        if (!(lo < hi)) return;
+        Real a = dp.squaredNorm();
+        Real t0, t1;
+        if (a == 0) {
+            if (!(w.squaredNorm() < r2)) return;
+            t0 = lo;
+            t1 = hi;
+        } else {
+            Real hb = w.dot(dp);                               // half of b
+            Real disc = hb * hb - a * (w.squaredNorm() - r2);  // quarter discriminant
+            if (!(disc > 0)) return;
+            Real root = std::sqrt(disc);
+            t0 = std::max((-hb - root) / a, lo);
+            t1 = std::min((-hb + root) / a, hi);
+        }
+        if (!(t0 < t1)) return;
+        m_entries.push_back(Entry{t0, t1, gi, m, w, dp});
+        pushPending(std::uint32_t(m_entries.size() - 1));
+    };
+    // A filled convex polygon (a triangle included): the closest feature (the face, an edge,
+    // a vertex) changes only where the ray crosses the plane through an edge along the
+    // normal, or the planes normal to an edge at its ends (the Voronoi regions' walls).
+    auto convexPolygonPieces = [&](const Vec3* v, int n, const Vec3& nrm, Real r2) {
+        Real cuts[3 * kMaxExactPolygon + 2];
+        int nc = 0;
+        cuts[nc++] = tMin;
+        auto cut = [&](const Vec3& p, const Vec3& normal) {
+            Real dn = dg.dot(normal);
+            if (dn == 0) return;
+            Real tc = (p - og).dot(normal) / dn;
+            if (tc > tMin && tc < tMax) cuts[nc++] = tc;
         };
-        // A filled convex polygon (a triangle included): the closest feature (the face, an edge,
-        // a vertex) changes only where the ray crosses the plane through an edge along the
-        // normal, or the planes normal to an edge at its ends (the Voronoi regions' walls).
-        auto convexPolygonPieces = [&](std::uint32_t m, const Vec3* v, int n, const Vec3& nrm, Real r2) {
-            Real cuts[3 * kMaxExactPolygon + 2];
+        for (int i = 0; i < n; ++i) {
+            const Vec3& p = v[i];
+            const Vec3& q = v[(i + 1) % n];
+            Vec3 e = q - p;
+            cut(p, e.cross(nrm));
+            cut(p, e);
+            cut(q, e);
+        }
+        for (int i = 2; i < nc; ++i)  // insertion sort of the cuts
+            for (int j = i; j > 1 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
+        cuts[nc++] = tMax;
+        // Orientation of the edge planes: outward is away from the centroid
+        Vec3 centroid = Vec3::Zero();
+        for (int i = 0; i < n; ++i) centroid += v[i];
+        centroid /= n;
+        for (int k = 0; k + 1 < nc; ++k) {
+            Real lo = cuts[k], hi = cuts[k + 1];
+            if (!(hi > lo)) continue;
+            Vec3 x = og + insidePiece(lo, hi) * dg;
+            // Face region: inside every edge's plane
+            bool inside = true;
+            for (int i = 0; i < n && inside; ++i) {
+                Vec3 e = v[(i + 1) % n] - v[i];
+                Vec3 out = e.cross(nrm);
+                if (out.dot(centroid - v[i]) > 0) out = -out;
+                inside = (x - v[i]).dot(out) <= 0;
+            }
+            if (inside) {
+                Real h0 = nrm.dot(og - v[0]), hd = nrm.dot(dg);
+                addPiece(h0 * nrm, hd * nrm, lo, hi, r2);
+                continue;
+            }
+            // Otherwise the nearest edge, or one of its ends
+            int best = 0;
+            Real bestD = kInfinity, bestL = 0;
+            for (int i = 0; i < n; ++i) {
+                Vec3 e = v[(i + 1) % n] - v[i];
+                Real l = std::min(Real(1), std::max(Real(0), (x - v[i]).dot(e) / e.squaredNorm()));
+                Real dd = (x - v[i] - l * e).squaredNorm();
+                if (dd < bestD) {
+                    bestD = dd;
+                    best = i;
+                    bestL = l;
+                }
+            }
+            const Vec3& p = v[best];
+            const Vec3& q = v[(best + 1) % n];
+            if (bestL <= 0) {
+                addPiece(og - p, dg, lo, hi, r2);
+            } else if (bestL >= 1) {
+                addPiece(og - q, dg, lo, hi, r2);
+            } else {
+                Vec3 eh = (q - p).normalized();
+                Vec3 w = og - p;
+                addPiece(w - w.dot(eh) * eh, dg - dg.dot(eh) * eh, lo, hi, r2);
+            }
+        }
+    };
+    Real r2 = g.uCut[m] / g.invR2[m];
+    std::uint32_t si = g.skelIndex[m];
+    switch (g.skel[m]) {
+        case SkeletonType::Point: addPiece(og - g.points[si], dg, tMin, tMax, r2); break;
+        case SkeletonType::Segment: {
+            // Closest point: a for s < 0, b for s > 1, the line between; s is linear in t
+            const SegmentSkeleton& sg = g.segments[si];
+            Vec3 e = sg.b - sg.a, wa = og - sg.a;
+            Real l2 = e.squaredNorm(), de = dg.dot(e), we = wa.dot(e);
+            Vec3 eh = e / std::sqrt(l2);
+            Vec3 wPerp = wa - wa.dot(eh) * eh, dPerp = dg - dg.dot(eh) * eh;
+            if (de == 0) {
+                Real sv = we / l2;
+                if (sv < 0) addPiece(wa, dg, tMin, tMax, r2);
+                else if (sv > 1) addPiece(og - sg.b, dg, tMin, tMax, r2);
+                else addPiece(wPerp, dPerp, tMin, tMax, r2);
+                break;
+            }
+            Real tA = -we / de, tB = (l2 - we) / de;  // s = 0 and s = 1
+            if (de > 0) {
+                addPiece(wa, dg, -kInfinity, tA, r2);
+                addPiece(wPerp, dPerp, tA, tB, r2);
+                addPiece(og - sg.b, dg, tB, kInfinity, r2);
+            } else {
+                addPiece(og - sg.b, dg, -kInfinity, tB, r2);
+                addPiece(wPerp, dPerp, tB, tA, r2);
+                addPiece(wa, dg, tA, kInfinity, r2);
+            }
+            break;
+        }
+        case SkeletonType::Box: {
+            // Each axis is clamped below lo, above hi, or free: breakpoints where the ray
+            // crosses the six planes; on each piece d^2 = |w + t dp| over the clamped axes
+            const BoxSkeleton& bx = g.boxSkeletons[si];
+            Real cuts[8];
             int nc = 0;
             cuts[nc++] = tMin;
-            auto cut = [&](const Vec3& p, const Vec3& normal) {
-                Real dn = dg.dot(normal);
-                if (dn == 0) return;
-                Real tc = (p - og).dot(normal) / dn;
-                if (tc > tMin && tc < tMax) cuts[nc++] = tc;
-            };
-            for (int i = 0; i < n; ++i) {
-                const Vec3& p = v[i];
-                const Vec3& q = v[(i + 1) % n];
-                Vec3 e = q - p;
-                cut(p, e.cross(nrm));
-                cut(p, e);
-                cut(q, e);
+            for (int i = 0; i < 3; ++i) {
+                if (dg[i] == 0) continue;
+                for (Real plane : {bx.lo[i], bx.hi[i]}) {
+                    Real tc = (plane - og[i]) / dg[i];
+                    if (tc > tMin && tc < tMax) cuts[nc++] = tc;
+                }
             }
-            for (int i = 2; i < nc; ++i)  // insertion sort of the cuts
+            for (int i = 2; i < nc; ++i)  // insertion sort of at most 6 cuts
                 for (int j = i; j > 1 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
             cuts[nc++] = tMax;
-            // Orientation of the edge planes: outward is away from the centroid
-            Vec3 centroid = Vec3::Zero();
-            for (int i = 0; i < n; ++i) centroid += v[i];
-            centroid /= n;
             for (int k = 0; k + 1 < nc; ++k) {
                 Real lo = cuts[k], hi = cuts[k + 1];
                 if (!(hi > lo)) continue;
-                Vec3 x = og + insidePiece(lo, hi) * dg;
-                // Face region: inside every edge's plane
-                bool inside = true;
-                for (int i = 0; i < n && inside; ++i) {
-                    Vec3 e = v[(i + 1) % n] - v[i];
-                    Vec3 out = e.cross(nrm);
-                    if (out.dot(centroid - v[i]) > 0) out = -out;
-                    inside = (x - v[i]).dot(out) <= 0;
-                }
-                if (inside) {
-                    Real h0 = nrm.dot(og - v[0]), hd = nrm.dot(dg);
-                    addPiece(m, h0 * nrm, hd * nrm, lo, hi, r2);
-                    continue;
-                }
-                // Otherwise the nearest edge, or one of its ends
-                int best = 0;
-                Real bestD = kInfinity, bestL = 0;
-                for (int i = 0; i < n; ++i) {
-                    Vec3 e = v[(i + 1) % n] - v[i];
-                    Real l = std::min(Real(1), std::max(Real(0), (x - v[i]).dot(e) / e.squaredNorm()));
-                    Real dd = (x - v[i] - l * e).squaredNorm();
-                    if (dd < bestD) {
-                        bestD = dd;
-                        best = i;
-                        bestL = l;
+                Real mid = insidePiece(lo, hi);
+                Vec3 w = Vec3::Zero(), dp = Vec3::Zero();
+                for (int i = 0; i < 3; ++i) {
+                    Real x = og[i] + mid * dg[i];
+                    if (x < bx.lo[i]) {
+                        w[i] = og[i] - bx.lo[i];
+                        dp[i] = dg[i];
+                    } else if (x > bx.hi[i]) {
+                        w[i] = og[i] - bx.hi[i];
+                        dp[i] = dg[i];
                     }
                 }
-                const Vec3& p = v[best];
-                const Vec3& q = v[(best + 1) % n];
-                if (bestL <= 0) {
-                    addPiece(m, og - p, dg, lo, hi, r2);
-                } else if (bestL >= 1) {
-                    addPiece(m, og - q, dg, lo, hi, r2);
-                } else {
-                    Vec3 eh = (q - p).normalized();
-                    Vec3 w = og - p;
-                    addPiece(m, w - w.dot(eh) * eh, dg - dg.dot(eh) * eh, lo, hi, r2);
-                }
+                addPiece(w, dp, lo, hi, r2);
             }
-        };
-        auto consider = [&](std::uint32_t m) {
-            Real r2 = g.uCut[m] / g.invR2[m];
-            std::uint32_t si = g.skelIndex[m];
-            switch (g.skel[m]) {
-                case SkeletonType::Point: addPiece(m, og - g.points[si], dg, tMin, tMax, r2); break;
-                case SkeletonType::Segment: {
-                    // Closest point: a for s < 0, b for s > 1, the line between; s is linear in t
-                    const SegmentSkeleton& sg = g.segments[si];
-                    Vec3 e = sg.b - sg.a, wa = og - sg.a;
-                    Real l2 = e.squaredNorm(), de = dg.dot(e), we = wa.dot(e);
-                    Vec3 eh = e / std::sqrt(l2);
-                    Vec3 wPerp = wa - wa.dot(eh) * eh, dPerp = dg - dg.dot(eh) * eh;
-                    if (de == 0) {
-                        Real sv = we / l2;
-                        if (sv < 0) addPiece(m, wa, dg, tMin, tMax, r2);
-                        else if (sv > 1) addPiece(m, og - sg.b, dg, tMin, tMax, r2);
-                        else addPiece(m, wPerp, dPerp, tMin, tMax, r2);
-                        break;
-                    }
-                    Real tA = -we / de, tB = (l2 - we) / de;  // s = 0 and s = 1
-                    if (de > 0) {
-                        addPiece(m, wa, dg, -kInfinity, tA, r2);
-                        addPiece(m, wPerp, dPerp, tA, tB, r2);
-                        addPiece(m, og - sg.b, dg, tB, kInfinity, r2);
-                    } else {
-                        addPiece(m, og - sg.b, dg, -kInfinity, tB, r2);
-                        addPiece(m, wPerp, dPerp, tB, tA, r2);
-                        addPiece(m, wa, dg, tA, kInfinity, r2);
-                    }
-                    break;
-                }
-                case SkeletonType::Box: {
-                    // Each axis is clamped below lo, above hi, or free: breakpoints where the ray
-                    // crosses the six planes; on each piece d^2 = |w + t dp| over the clamped axes
-                    const BoxSkeleton& bx = g.boxSkeletons[si];
-                    Real cuts[8];
-                    int nc = 0;
-                    cuts[nc++] = tMin;
-                    for (int i = 0; i < 3; ++i) {
-                        if (dg[i] == 0) continue;
-                        for (Real plane : {bx.lo[i], bx.hi[i]}) {
-                            Real tc = (plane - og[i]) / dg[i];
-                            if (tc > tMin && tc < tMax) cuts[nc++] = tc;
-                        }
-                    }
-                    for (int i = 2; i < nc; ++i)  // insertion sort of at most 6 cuts
-                        for (int j = i; j > 1 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
-                    cuts[nc++] = tMax;
-                    for (int k = 0; k + 1 < nc; ++k) {
-                        Real lo = cuts[k], hi = cuts[k + 1];
-                        if (!(hi > lo)) continue;
-                        Real mid = insidePiece(lo, hi);
-                        Vec3 w = Vec3::Zero(), dp = Vec3::Zero();
-                        for (int i = 0; i < 3; ++i) {
-                            Real x = og[i] + mid * dg[i];
-                            if (x < bx.lo[i]) {
-                                w[i] = og[i] - bx.lo[i];
-                                dp[i] = dg[i];
-                            } else if (x > bx.hi[i]) {
-                                w[i] = og[i] - bx.hi[i];
-                                dp[i] = dg[i];
-                            }
-                        }
-                        addPiece(m, w, dp, lo, hi, r2);
-                    }
-                    break;
-                }
-                case SkeletonType::Triangle: {
-                    const TriangleSkeleton& tr = g.triangles[si];
-                    const Vec3 v[3] = {tr.a, tr.b, tr.c};
-                    convexPolygonPieces(m, v, 3, (tr.b - tr.a).cross(tr.c - tr.a).normalized(), r2);
-                    break;
-                }
-                case SkeletonType::Polygon: {
-                    const PolygonSkeleton& poly = g.polygons[si];
-                    convexPolygonPieces(m, poly.vertices.data(), int(poly.vertices.size()), poly.normal, r2);
-                    break;
-                }
-                default: break;  // not reached: isPiecewisePolynomial checked the skeletons
-            }
-        };
+            break;
+        }
+        case SkeletonType::Triangle: {
+            const TriangleSkeleton& tr = g.triangles[si];
+            const Vec3 v[3] = {tr.a, tr.b, tr.c};
+            convexPolygonPieces(v, 3, (tr.b - tr.a).cross(tr.c - tr.a).normalized(), r2);
+            break;
+        }
+        case SkeletonType::Polygon: {
+            const PolygonSkeleton& poly = g.polygons[si];
+            convexPolygonPieces(poly.vertices.data(), int(poly.vertices.size()), poly.normal, r2);
+            break;
+        }
+        default: break;  // not reached: isPiecewisePolynomial checked the skeletons
+    }
+}
+
+void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
+    const detail::Tape& tape = *m_program.data().tapes[0];
+    m_entries.clear();
+    m_pending.clear();
+    m_nodes.clear();
+    m_active.clear();
+    m_opened = 0;
+    m_t = tMin;
+    m_tMin = tMin;
+    m_tMax = tMax;
+    m_rays.resize(tape.prims.size());
+    for (std::uint32_t gi = 0; gi < tape.prims.size(); ++gi) {
+        const detail::PrimGroup& g = tape.prims[gi];
+        GroupRay& r = m_rays[gi];
+        r.o = g.frame == 0 ? o : tape.frames[g.frame].localFromTape.apply(o);
+        r.d = g.frame == 0 ? d : Vec3(tape.frames[g.frame].localFromTape.A * d);
+        r.invD = r.d.cwiseInverse();
         if (g.bvh.empty()) {
-            for (std::uint32_t m = 0; m < g.size(); ++m) consider(m);
+            for (std::uint32_t m = 0; m < g.size(); ++m) consider(gi, m);
             continue;
         }
-        // BVH traversal with the slab test
-        detail::bvhWalk(
-            g.bvh,
-            [&](const AABB& box) {
-                Real t0 = tMin, t1 = tMax;
-                return slab(box, og, invD, t0, t1);
-            },
-            consider);
-    }
-    // Sort by entry time (insertion sort: a ray crosses few supports)
-    auto byEntry = [](const Entry& x, const Entry& y) { return x.te < y.te; };
-    if (m_entries.size() <= 32) {
-        for (std::size_t i = 1; i < m_entries.size(); ++i) {
-            Entry e = m_entries[i];
-            std::size_t j = i;
-            for (; j > 0 && byEntry(e, m_entries[j - 1]); --j) m_entries[j] = m_entries[j - 1];
-            m_entries[j] = e;
+        Real t0 = tMin, t1 = tMax;
+        if (slab(g.bvh.nodes[0].box, r.o, r.invD, t0, t1)) {
+            pushNode(Node{t0, gi, 0});
         }
-    } else {
-        std::sort(m_entries.begin(), m_entries.end(), byEntry);
     }
+}
+
+void RaySpans::open() {
+    std::pop_heap(m_nodes.begin(), m_nodes.end(), laterNode);
+    Node nd = m_nodes.back();
+    m_nodes.pop_back();
+    const detail::Bvh& bvh = m_program.data().tapes[0]->prims[nd.group].bvh;
+    const GroupRay& r = m_rays[nd.group];
+    for (;;) {
+        ++m_opened;
+        const detail::Bvh::Node& node = bvh.nodes[nd.node];
+        if (node.count > 0) {
+            for (std::uint32_t i = 0; i < node.count; ++i) consider(nd.group, bvh.items[node.first + i]);
+            return;
+        }
+        // Queue the children the ray enters; descend straight into the nearer one while it
+        // is still the nearest unopened node (what popping it would give, without the queue)
+        Node kids[2];
+        int nk = 0;
+        for (std::uint32_t child : {nd.node + 1, node.first}) {
+            Real t0 = m_tMin, t1 = m_tMax;
+            if (slab(bvh.nodes[child].box, r.o, r.invD, t0, t1)) kids[nk++] = Node{t0, nd.group, child};
+        }
+        if (nk == 0) return;
+        if (nk == 2 && kids[1].tNear < kids[0].tNear) std::swap(kids[0], kids[1]);
+        if (nk == 2) pushNode(kids[1]);
+        if (!m_nodes.empty() && m_nodes.front().tNear < kids[0].tNear) {
+            pushNode(kids[0]);
+            return;
+        }
+        nd = kids[0];
+    }
+}
+
+void RaySpans::pushNode(const Node& n) {
+    m_nodes.push_back(n);
+    std::push_heap(m_nodes.begin(), m_nodes.end(), laterNode);
+}
+
+void RaySpans::pushPending(std::uint32_t e) {
+    m_pending.push_back(e);
+    std::push_heap(m_pending.begin(), m_pending.end(), [this](std::uint32_t a, std::uint32_t b) {
+        return m_entries[a].te > m_entries[b].te;
+    });
+}
+
+std::uint32_t RaySpans::popPending() {
+    std::pop_heap(m_pending.begin(), m_pending.end(), [this](std::uint32_t a, std::uint32_t b) {
+        return m_entries[a].te > m_entries[b].te;
+    });
+    std::uint32_t e = m_pending.back();
+    m_pending.pop_back();
+    return e;
+}
+
+Real RaySpans::pendingEntry() const {
+    return m_pending.empty() ? kInfinity : m_entries[m_pending.front()].te;
 }
 
 bool RaySpans::next(PolynomialSpan& span) {
     const detail::ProgramData& pd = m_program.data();
     const detail::Tape& tape = *pd.tapes[0];
     for (;;) {
-        // Enter every support that starts at the current t; leave those that ended
+        // Invariant: every piece starting before the frontier (the nearest unopened node's
+        // entry parameter) has been found. A span is returned only up to the frontier.
+        const Real frontier = m_nodes.empty() ? kInfinity : m_nodes.front().tNear;
         if (m_active.empty()) {
-            if (m_next >= m_entries.size()) return false;
-            m_t = std::max(m_t, m_entries[m_next].te);
+            if (m_pending.empty() && m_nodes.empty()) return false;
+            Real te = pendingEntry();
+            if (te > frontier) {  // a node may hold an earlier piece
+                open();
+                continue;
+            }
+            m_t = std::max(m_t, te);
         }
-        while (m_next < m_entries.size() && m_entries[m_next].te <= m_t) m_active.push_back(std::uint32_t(m_next++));
+        if (frontier <= m_t) {
+            open();
+            continue;
+        }
+        // Enter every piece that starts at the current t (one found late, within rounding of
+        // its node's box, enters here too); leave those that ended
+        while (!m_pending.empty() && m_entries[m_pending.front()].te <= m_t) m_active.push_back(popPending());
         for (std::size_t i = 0; i < m_active.size();) {
             if (m_entries[m_active[i]].tx <= m_t) {
                 m_active[i] = m_active.back();
@@ -305,8 +371,12 @@ bool RaySpans::next(PolynomialSpan& span) {
         }
         if (m_active.empty()) continue;
         // The span ends at the next entry or exit
-        Real t = m_t, t1 = m_next < m_entries.size() ? m_entries[m_next].te : kInfinity;
+        Real t = m_t, t1 = pendingEntry();
         for (std::uint32_t ei : m_active) t1 = std::min(t1, m_entries[ei].tx);
+        if (frontier < t1) {  // an unopened node may start a piece before t1
+            open();
+            continue;
+        }
         m_t = t1;
         if (!(t1 > t)) continue;
         // Sum the active primitives' polynomials in s = t' - t
@@ -315,7 +385,8 @@ bool RaySpans::next(PolynomialSpan& span) {
         span.degree = 0;
         span.active = int(m_active.size());
         std::fill(span.c, span.c + PolynomialSpan::kMaxDegree + 1, Real(0));
-        for (std::uint32_t ei : m_active) {            const Entry& en = m_entries[ei];
+        for (std::uint32_t ei : m_active) {
+            const Entry& en = m_entries[ei];
             const detail::PrimGroup& g = tape.prims[en.group];
             const Kernel& k = g.kernels[g.kernel[en.member]];
             Real kc[17];

@@ -50,6 +50,33 @@ Real monotoneRoot(const Real* c, int n, Real lo, Real flo, Real hi, Real fhi) {
     return std::fabs(flo) < std::fabs(fhi) ? lo : hi;
 }
 
+/// True if the polynomial sum c[i] s^i keeps one strict sign on [0, L], proven from its
+/// Bernstein coefficients on that interval (the polynomial is a convex combination of them),
+/// each widened by a bound on its own rounding. False when unsure.
+bool keepsSign(const Real* c, int n, Real L) {
+    // a_i = c_i L^i: the polynomial in x = s / L on [0, 1]
+    Real a[PolynomialSpan::kMaxDegree + 1];
+    Real p = 1;
+    for (int i = 0; i <= n; ++i, p *= L) a[i] = c[i] * p;
+    const Real g = gamma(4 * n + 8);  // powers, ratios and the sum, each term
+    int sign = 0;
+    for (int k = 0; k <= n; ++k) {
+        // b_k = sum_{i <= k} C(k, i) / C(n, i) a_i, the ratio updated term by term
+        Real b = 0, mag = 0, r = 1;
+        for (int i = 0; i <= k; ++i) {
+            b += r * a[i];
+            mag += std::fabs(r * a[i]);
+            r *= Real(k - i) / Real(n - i);
+        }
+        if (!std::isfinite(b) || !std::isfinite(mag)) return false;
+        Real err = g * mag;
+        int sk = b > err ? 1 : b < -err ? -1 : 0;
+        if (sk == 0 || (sign != 0 && sk != sign)) return false;
+        sign = sk;
+    }
+    return true;
+}
+
 }  // namespace
 
 int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool firstOnly) {
@@ -171,6 +198,7 @@ bool BlobIntersector::traceExact(const Ray& ray, Real t0, Real t1, Mode mode,
     bool found = false;
     while (m_spans->next(span)) {
         ++m_stats.spans;
+        if (keepsSign(span.c, span.degree, span.t1 - span.t0)) continue;
         int n = polynomialRootsIn(span.c, span.degree, 0, span.t1 - span.t0, roots, mode != Mode::All);
         for (int i = 0; i < n; ++i) {
             BlobHit h;

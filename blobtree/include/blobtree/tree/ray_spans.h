@@ -35,6 +35,11 @@ struct PolynomialSpan {
 bool isPiecewisePolynomial(const Program& program);
 
 /// Spans of a ray, front to back. Holds per-thread scratch; reuse it across rays.
+///
+/// The supports are found lazily: BVH nodes wait in a queue ordered by the parameter where the
+/// ray enters their box, and a node is opened only when a span could reach it. A span is
+/// returned once no unopened node can start before its end, so a caller that stops at the
+/// first root never gathers the supports behind it.
 class RaySpans {
 public:
     explicit RaySpans(const Program& program);
@@ -43,8 +48,10 @@ public:
     void begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax);
     /// The next span with at least one active primitive; false when the ray is done.
     bool next(PolynomialSpan& span);
-    /// Supports the current ray crosses.
+    /// Support pieces of the current ray found so far.
     std::size_t crossings() const { return m_entries.size(); }
+    /// BVH nodes of the current ray opened so far.
+    std::size_t nodesOpened() const { return m_opened; }
 
 private:
     struct Entry {
@@ -53,10 +60,29 @@ private:
         Vec3 w0;  ///< d^2 = |w0 + t d|^2 on [te, tx]
         Vec3 d;
     };
+    struct Node {
+        Real tNear;
+        std::uint32_t group, node;
+    };
+    struct GroupRay {
+        Vec3 o, d, invD;
+    };
+    static bool laterNode(const Node& a, const Node& b) { return a.tNear > b.tNear; }
+    void consider(std::uint32_t group, std::uint32_t member);
+    void pushNode(const Node& n);
+    void pushPending(std::uint32_t entry);
+    std::uint32_t popPending();
+    void open();  ///< opens the nearest queued node
+    Real pendingEntry() const;
+
     Program m_program;
-    std::vector<Entry> m_entries;         ///< sorted by entry time te
+    Real m_tMin = 0, m_tMax = 0;
+    std::vector<GroupRay> m_rays;         ///< the ray in each group's frame
+    std::vector<Entry> m_entries;         ///< every piece found so far
+    std::vector<std::uint32_t> m_pending; ///< min-heap on te of entries not entered yet
+    std::vector<Node> m_nodes;            ///< min-heap on tNear of unopened nodes
     std::vector<std::uint32_t> m_active;  ///< entries whose support holds the current t
-    std::size_t m_next = 0;               ///< next entry to enter
+    std::size_t m_opened = 0;
     Real m_t = 0;                         ///< start of the next span
 };
 
