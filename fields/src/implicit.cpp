@@ -122,31 +122,6 @@ Interval powNonNegative(const Interval& a, const Exponent& e) {
     return r;
 }
 
-/// x^n for an integer n >= 0 by repeated multiplication, as the polynomial evaluates it.
-Real powInteger(Real x, int n) {
-    Real r = 1;
-    for (int k = 0; k < n; ++k) r *= x;
-    return r;
-}
-
-/// Range of x^n over @p a (n >= 0) holding both the exact powers and the powers computed by
-/// repeated multiplication: relative error gamma(n - 1) plus at most n subnormal steps of
-/// absolute error (underflow only happens for |x| < 1, where later factors do not grow it).
-Interval powInteger(const Interval& a, int n) {
-    if (n == 0) return Interval(1);
-    if (n == 1) return a;
-    Interval r;
-    if (n % 2 == 0) {
-        r = Interval(powInteger(a.mig(), n), powInteger(a.mag(), n));
-    } else {
-        r = Interval(powInteger(a.lo, n), powInteger(a.hi, n));
-    }
-    // The computed ends and the computed powers at points each carry gamma(n - 1).
-    r = widenRelative(r, gamma(2 * n), n * kMinSubnormal);
-    if (n % 2 == 0) r.lo = std::max(r.lo, Real(0));
-    return r;
-}
-
 /// Upper bound of the Euclidean norm of a vector whose components are bounded by @p g in
 /// magnitude, enlarged by a relative @p slack for the rounding of the evaluated gradient.
 Real normBound(const Vec3& g, Real slack) {
@@ -474,7 +449,7 @@ void fillPowers(PowerTable<Real>& table, Real t, int n) {
 
 /// Fill @p table with ranges of t^0..t^n over @p t, holding the powers fillPowers computes.
 void fillPowers(PowerTable<Interval>& table, const Interval& t, int n) {
-    for (int k = 0; k <= n; ++k) table[k] = powInteger(t, k);
+    for (int k = 0; k <= n; ++k) table[k] = pow(t, k);
 }
 
 /// sum c x^i y^j z^k and, if @p gradient is not null, its gradient; each term as

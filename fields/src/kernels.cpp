@@ -69,7 +69,7 @@ Real slopeUpperBound(const Kernel& k, Real a) {
         break;
     case KernelType::Poly:
         // |K'| = 2k a (1 - a^2)^(k-1): k + 3 roundings
-        s = 2 * k.exponent * a * detail::powInt((1 - a) * (1 + a), k.exponent - 1);
+        s = 2 * k.exponent * a * powInt((1 - a) * (1 + a), k.exponent - 1);
         rel = gamma(2 * (k.exponent + 3));
         break;
     case KernelType::Metaball:

@@ -3,6 +3,8 @@
 #include <blobtree/fields/math.h>
 
 #include <catch2/catch.hpp>
+#include <cstring>
+#include <limits>
 #include <random>
 
 using namespace blobtree;
@@ -68,6 +70,55 @@ TEST_CASE("Interval operations contain every sampled result", "[math][interval]"
             CHECK(max(a, b).contains(std::max(x, y)));
             if (x >= 0) CHECK(sqrt(a).contains((double)std::sqrt(X)));
             if (x < 5) CHECK(exp(a).contains((double)std::exp(X)));
+        }
+    }
+}
+
+TEST_CASE("nextUp and nextDown agree with std::nextafter", "[math]") {
+    const double inf = std::numeric_limits<double>::infinity();
+    const double specials[] = {0.0, -0.0, inf, -inf, std::numeric_limits<double>::max(),
+                               -std::numeric_limits<double>::max(), std::numeric_limits<double>::min(),
+                               -std::numeric_limits<double>::min(), std::numeric_limits<double>::denorm_min(),
+                               -std::numeric_limits<double>::denorm_min(), 1.0, -1.0};
+    auto same = [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0 || (a == 0 && b == 0); };
+    for (double x : specials) {
+        INFO("x = " << x);
+        CHECK(same(nextUp(x), std::nextafter(x, inf)));
+        CHECK(same(nextDown(x), std::nextafter(x, -inf)));
+    }
+    CHECK(std::isnan(nextUp(std::nan(""))));
+    CHECK(std::isnan(nextDown(std::nan(""))));
+    std::mt19937_64 rng(11);
+    for (int trial = 0; trial < 200000; ++trial) {
+        std::uint64_t bits = rng();
+        double x;
+        std::memcpy(&x, &bits, sizeof x);
+        if (std::isnan(x)) continue;
+        INFO("bits " << bits);
+        REQUIRE(same(nextUp(x), std::nextafter(x, inf)));
+        REQUIRE(same(nextDown(x), std::nextafter(x, -inf)));
+    }
+}
+
+TEST_CASE("Interval powers hold exact and computed powers, subnormal results included", "[math][interval]") {
+    std::mt19937_64 rng(12);
+    std::uniform_real_distribution<double> u(-1, 1), e(-330, 330);
+    for (int trial = 0; trial < 100000; ++trial) {
+        int n = 2 + trial % 15;
+        // Magnitudes down to where x^n is subnormal or underflows, up to where it overflows
+        double x = u(rng) * std::pow(10.0, e(rng) / n);
+        double y = x * (1 + 0.01 * u(rng));
+        Interval a = Interval::hull(x, y);
+        Interval r = pow(a, n);
+        INFO("x = " << x << " n = " << n << " -> [" << r.lo << ", " << r.hi << "]");
+        for (double v : {a.lo, a.hi, 0.5 * (a.lo + a.hi)}) {
+            LD exact = 1;
+            for (int i = 0; i < n; ++i) exact *= LD(v);
+            double computed = powInt(v, n);
+            // Compare in long double: the exact power may lie beyond double's range
+            REQUIRE(LD(r.lo) <= exact);
+            REQUIRE(exact <= LD(r.hi));
+            REQUIRE(r.contains(computed));
         }
     }
 }

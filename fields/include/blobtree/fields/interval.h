@@ -80,25 +80,21 @@ inline Interval max(const Interval& a, const Interval& b) {
 inline Interval hull(const Interval& a, const Interval& b) {
     return Interval(std::min(a.lo, b.lo), std::max(a.hi, b.hi));
 }
-/// x^n for an integer n >= 0 (even powers are non-negative).
+/// x^n for an integer n >= 0 (even powers are non-negative). The result holds both the exact
+/// powers and the powers powInt computes: each end carries the relative error gamma(n - 1)
+/// of repeated multiplication plus at most n subnormal steps of absolute error (underflow
+/// only happens for |x| < 1, where later factors do not grow it). Infinite ends stay
+/// infinite; an overflowed lower end becomes the largest finite number.
 inline Interval pow(const Interval& a, int n) {
     if (n == 0) return Interval(1);
     if (n == 1) return a;
-    // std::pow is not correctly rounded: widen by a relative n + 1 ulps (infinite ends stay).
-    // An overflowed lower end is the largest finite number (the true value exceeds it).
-    auto down = [n](Real v) {
-        return std::isinf(v) ? (v > 0 ? std::numeric_limits<Real>::max() : v)
-                             : v - std::fabs(v) * gamma(n + 1);
-    };
-    auto up = [n](Real v) {
-        return std::isinf(v) ? (v < 0 ? -std::numeric_limits<Real>::max() : v)
-                             : v + std::fabs(v) * gamma(n + 1);
-    };
-    if (n % 2 == 0) {
-        Real l = a.mig(), h = a.mag();
-        return Interval(std::max(Real(0), down(std::pow(l, n))), up(std::pow(h, n)));
-    }
-    return Interval(down(std::pow(a.lo, n)), up(std::pow(a.hi, n)));
+    const Real rel = gamma(2 * n), abs = n * std::numeric_limits<Real>::denorm_min();
+    const Real big = std::numeric_limits<Real>::max();
+    auto down = [&](Real v) { return std::isinf(v) ? (v > 0 ? big : v) : v - std::fabs(v) * rel - abs; };
+    auto up = [&](Real v) { return std::isinf(v) ? (v < 0 ? -big : v) : v + std::fabs(v) * rel + abs; };
+    if (n % 2 == 0)
+        return Interval(std::max(Real(0), down(powInt(a.mig(), n))), up(powInt(a.mag(), n)));
+    return Interval(down(powInt(a.lo, n)), up(powInt(a.hi, n)));
 }
 /// e^x (monotone).
 inline Interval exp(const Interval& a) {

@@ -48,14 +48,6 @@ struct KernelSpec {
 /// Scene name of a kernel type ("wyvill", "poly", "metaball", "blinn", "inverse_square").
 const char* kernelName(KernelType t);
 
-namespace detail {
-/// x^n for n >= 0 by repeated multiplication (n - 1 roundings; exponents are small).
-inline Real powInt(Real x, int n) {
-    Real r = 1;
-    for (int i = 0; i < n; ++i) r *= x;
-    return r;
-}
-}  // namespace detail
 
 /// A kernel ready to evaluate, with its cutoff resolved.
 ///
@@ -132,7 +124,7 @@ inline Real Kernel::valueSq(Real u) const {
     }
     case KernelType::Poly:
         if (u >= 1) return 0;
-        return detail::powInt(1 - u, exponent);
+        return powInt(1 - u, exponent);
     case KernelType::Metaball: {
         if (u <= Real(1) / 9) return 1 - 3 * u;
         if (u >= 1) return 0;
@@ -157,7 +149,7 @@ inline Real Kernel::derivativeSq(Real u) const {
         return -2 * (1 - u) * (11 - 6 * u) / 9;
     case KernelType::Poly:
         if (u >= 1) return 0;
-        return -exponent * detail::powInt(1 - u, exponent - 1);
+        return -exponent * powInt(1 - u, exponent - 1);
     case KernelType::Metaball:
         if (u <= Real(1) / 9) return -3;
         if (u >= 1) return 0;
@@ -186,7 +178,7 @@ inline Real Kernel::valueDerivativeSq(Real u, Real& dKdu) const {
     case KernelType::Poly: {
         if (u >= 1) break;
         Real p = 1 - u;
-        Real q = detail::powInt(p, exponent - 1);
+        Real q = powInt(p, exponent - 1);
         dKdu = -exponent * q;
         return q * p;
     }
@@ -231,7 +223,7 @@ inline Real Kernel::value(Real a) const {
     }
     case KernelType::Poly:
         if (a >= 1) return 0;
-        return detail::powInt((1 - a) * (1 + a), exponent);
+        return powInt((1 - a) * (1 + a), exponent);
     case KernelType::Metaball: {
         if (a <= Real(1) / 3) return 1 - 3 * (a * a);
         if (a >= 1) return 0;
@@ -256,7 +248,7 @@ inline Real Kernel::derivative(Real a) const {
         return -4 * a * ((1 - a) * (1 + a)) * (11 - 6 * (a * a)) / 9;
     case KernelType::Poly:
         if (a >= 1) return 0;
-        return -2 * exponent * a * detail::powInt((1 - a) * (1 + a), exponent - 1);
+        return -2 * exponent * a * powInt((1 - a) * (1 + a), exponent - 1);
     case KernelType::Metaball:
         if (a <= Real(1) / 3) return -6 * a;
         if (a >= 1) return 0;

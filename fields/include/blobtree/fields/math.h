@@ -5,6 +5,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace blobtree {
@@ -28,8 +30,27 @@ constexpr T sqr(T x) {
     return x * x;
 }
 
-inline Real nextUp(Real x) { return std::nextafter(x, kInfinity); }
-inline Real nextDown(Real x) { return std::nextafter(x, -kInfinity); }
+/// The next representable number above @p x (std::nextafter(x, inf), inlined: interval
+/// arithmetic calls it twice per operation). NaN and +inf are returned unchanged; -0 and +0
+/// both step to the smallest subnormal.
+inline Real nextUp(Real x) {
+    if (!(x < kInfinity)) return x;
+    if (x == 0) return std::numeric_limits<Real>::denorm_min();
+    std::uint64_t u;
+    std::memcpy(&u, &x, sizeof u);
+    u = x > 0 ? u + 1 : u - 1;
+    std::memcpy(&x, &u, sizeof u);
+    return x;
+}
+/// The next representable number below @p x (std::nextafter(x, -inf)).
+inline Real nextDown(Real x) { return -nextUp(-x); }
+
+/// x^n for an integer n >= 0 by repeated multiplication: n - 1 roundings.
+inline Real powInt(Real x, int n) {
+    Real r = 1;
+    for (int i = 0; i < n; ++i) r *= x;
+    return r;
+}
 
 /// a*b - c*d with one rounding error's worth of accuracy (Kahan's algorithm with FMA).
 inline Real differenceOfProducts(Real a, Real b, Real c, Real d) {
