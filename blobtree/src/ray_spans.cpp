@@ -6,11 +6,6 @@
 
 namespace blobtree {
 
-namespace {
-/// Convex polygons with more vertices than this take the generic path (3 planes per edge).
-constexpr std::size_t kMaxExactPolygon = 16;
-}  // namespace
-
 bool isPiecewisePolynomial(const Program& program) {
     const detail::ProgramData& d = program.data();
     if (d.tapes.size() != 1) return false;
@@ -25,12 +20,9 @@ bool isPiecewisePolynomial(const Program& program) {
         if (g.op != detail::GroupOp::Sum) return false;
         for (std::size_t m = 0; m < g.size(); ++m) {
             SkeletonType k = g.skel[m];
-            if (k == SkeletonType::Circle) return false;  // d^2 involves sqrt(x^2 + y^2)
-            if (k == SkeletonType::Polygon) {
-                // Exact only where the closest feature changes on planes: convex polygons
-                const PolygonSkeleton& poly = g.polygons[g.skelIndex[m]];
-                if (!poly.convex || poly.vertices.size() > kMaxExactPolygon) return false;
-            }
+            // d^2 involves sqrt(x^2 + y^2); every other skeleton is piecewise quadratic along a
+            // ray (polygons of any shape and size: their breakpoints are held in scratch vectors)
+            if (k == SkeletonType::Circle) return false;
         }
         for (const Kernel& k : g.kernels) {
             if (!k.isPolynomial()) return false;
@@ -66,6 +58,31 @@ Real insidePiece(Real lo, Real hi) {
     if (std::isfinite(hi)) return hi - std::max(Real(1), std::fabs(hi));
     if (std::isfinite(lo)) return lo + std::max(Real(1), std::fabs(lo));
     return 0;
+}
+
+/// Least of |w + t dp|^2 over the finite interval [lo, hi].
+Real leastSquaredDistance(const Vec3& w, const Vec3& dp, Real lo, Real hi) {
+    Real a = dp.squaredNorm();
+    Real t = a > 0 ? std::min(hi, std::max(lo, -w.dot(dp) / a)) : lo;
+    return (w + t * dp).squaredNorm();
+}
+
+Real cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+/// True if x lies in the polygon pts[0, n) of the plane: the crossing-number test of
+/// PolygonSkeleton::projectsInside.
+bool insidePlanePolygon(const Vec2* pts, std::size_t n, const Vec2& x) {
+    bool inside = false;
+    Vec2 pj = pts[n - 1];
+    for (std::size_t i = 0; i < n; ++i) {
+        const Vec2& pi = pts[i];
+        if ((pi.y() > x.y()) != (pj.y() > x.y())) {
+            Real xs = pi.x() + (pj.x() - pi.x()) * ((x.y() - pi.y()) / (pj.y() - pi.y()));
+            if (x.x() < xs) inside = !inside;
+        }
+        pj = pi;
+    }
+    return inside;
 }
 
 }  // namespace
@@ -105,7 +122,9 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
     // a vertex) changes only where the ray crosses the plane through an edge along the
     // normal, or the planes normal to an edge at its ends (the Voronoi regions' walls).
     auto convexPolygonPieces = [&](const Vec3* v, int n, const Vec3& nrm, Real r2) {
-        Real cuts[3 * kMaxExactPolygon + 2];
+        // Up to 3 cuts per edge, in scratch that grows to the largest polygon and then stays
+        if (m_cuts.size() < std::size_t(3 * n + 2)) m_cuts.resize(std::size_t(3 * n + 2));
+        Real* cuts = m_cuts.data();
         int nc = 0;
         cuts[nc++] = tMin;
         auto cut = [&](const Vec3& p, const Vec3& normal) {
@@ -246,10 +265,267 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
         }
         case SkeletonType::Polygon: {
             const PolygonSkeleton& poly = g.polygons[si];
-            convexPolygonPieces(poly.vertices.data(), int(poly.vertices.size()), poly.normal, r2);
+            if (poly.convex) {
+                convexPolygonPieces(poly.vertices.data(), int(poly.vertices.size()), poly.normal, r2);
+            } else {
+                nonConvexPolygonPieces(poly, og, dg, tMin, tMax, r2);
+                for (const Piece& pc : m_pieces) addPiece(pc.w, pc.dp, pc.lo, pc.hi, r2);
+            }
             break;
         }
         default: break;  // not reached: isPiecewisePolynomial checked the skeletons
+    }
+}
+
+void RaySpans::emitPiece(std::int64_t key, const Vec3& w, const Vec3& dp, Real lo, Real hi) {
+    if (!(hi > lo)) return;
+    if (key == m_lastKey && !m_pieces.empty() && m_pieces.back().hi == lo) {
+        m_pieces.back().hi = hi;  // the same feature goes on: the same w and dp
+        return;
+    }
+    m_pieces.push_back(Piece{w, dp, lo, hi});
+    m_lastKey = key;
+}
+
+void RaySpans::nonConvexPolygonPieces(const PolygonSkeleton& poly, const Vec3& og, const Vec3& dg,
+                                      Real tMin, Real tMax, Real r2) {
+    m_pieces.clear();
+    m_lastKey = -2;
+    const std::vector<Vec3>& v = poly.vertices;
+    const std::size_t n = v.size();
+    if (n < 3) return;
+    const Real a = dg.squaredNorm();
+    if (a == 0) {  // a standing ray: one distance
+        Vec3 q;
+        poly.distanceSquared(og, q);
+        emitPiece(0, og - q, Vec3::Zero(), tMin, tMax);
+        return;
+    }
+    // Only the part of the ray within reach of the polygon's bounding sphere can enter the
+    // support; clipping to it also keeps every parameter below finite
+    const AABB bb = poly.bounds();
+    const Vec3 oc = og - 0.5 * (bb.lo + bb.hi);
+    const Real reach = (0.5 * (bb.hi - bb.lo).norm() + std::sqrt(r2)) * (1 + 1e-6);
+    Real t0, t1;
+    if (solveQuadratic(a, 2 * oc.dot(dg), oc.squaredNorm() - reach * reach, t0, t1) < 2) return;
+    const Real lo = std::max(t0, tMin), hi = std::min(t1, tMax);
+    if (!(lo < hi)) return;
+    // The plane frame, relative to the first vertex
+    m_polyPlane.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        Vec3 r = v[i] - v[0];
+        m_polyPlane[i] = Vec2(poly.u.dot(r), poly.v.dot(r));
+    }
+    const Vec2* P = m_polyPlane.data();
+    const Vec3 r0 = og - v[0];
+    const Vec2 x0(poly.u.dot(r0), poly.v.dot(r0)), d2(poly.u.dot(dg), poly.v.dot(dg));
+    // Whether the ray projects inside changes only where it crosses the plane through an edge
+    // along the normal over the edge itself (crossings of the edge's line beyond its ends
+    // change nothing and are skipped, with a margin for rounding). Each interval between
+    // those cuts is inside or outside as its midpoint is: near an edge either answer is
+    // right up to rounding, as height and edge distance agree on the edge's plane.
+    m_cuts.clear();
+    m_cuts.push_back(lo);
+    for (std::size_t i = 0; i < n; ++i) {
+        const Vec2& p = P[i];
+        const Vec2 e = P[(i + 1) % n] - p;
+        Real den = cross2(d2, e);
+        if (den == 0) continue;
+        Real tc = cross2(p - x0, e) / den;
+        if (!(tc > lo && tc < hi)) continue;
+        Real lam = (x0 + tc * d2 - p).dot(e) / e.squaredNorm();
+        if (lam > -0.01 && lam < 1.01) m_cuts.push_back(tc);
+    }
+    std::sort(m_cuts.begin() + 1, m_cuts.end());
+    m_cuts.push_back(hi);
+    const Real h0 = poly.normal.dot(r0), hd = poly.normal.dot(dg);
+    auto stretch = [&](Real sLo, Real sHi, bool inside) {
+        if (inside) emitPiece(-1, h0 * poly.normal, hd * poly.normal, sLo, sHi);
+        else edgeEnvelopePieces(poly, og, dg, sLo, sHi, r2);
+    };
+    Real runLo = lo;
+    int runInside = -1;  // unknown until the first interval
+    for (std::size_t k = 0; k + 1 < m_cuts.size(); ++k) {
+        const Real ca = m_cuts[k], cb = m_cuts[k + 1];
+        if (!(cb > ca)) continue;
+        const int inside = insidePlanePolygon(P, n, x0 + (0.5 * (ca + cb)) * d2) ? 1 : 0;
+        if (runInside < 0) {
+            runInside = inside;
+        } else if (inside != runInside) {
+            stretch(runLo, ca, runInside == 1);
+            runLo = ca;
+            runInside = inside;
+        }
+    }
+    if (runInside >= 0) stretch(runLo, hi, runInside == 1);
+}
+
+void RaySpans::edgeEnvelopePieces(const PolygonSkeleton& poly, const Vec3& og, const Vec3& dg, Real lo,
+                                  Real hi, Real r2) {
+    const std::vector<Vec3>& v = poly.vertices;
+    const std::uint32_t n = std::uint32_t(v.size());
+    // The edges that can come within the support on [lo, hi]: the distance to an edge is at
+    // least the distance to its line. Each one's closest point moves from one end to the
+    // interior to the other end where the ray crosses the planes normal to the edge at its
+    // ends: those are the cuts.
+    m_polyEdges.clear();
+    m_edgeCuts.clear();
+    m_edgeCuts.push_back(lo);
+    for (std::uint32_t i = 0; i < n; ++i) {
+        const Vec3& p = v[i];
+        const Vec3 e = v[(i + 1) % n] - p;
+        const Real l2 = e.squaredNorm();
+        const Vec3 eh = e / std::sqrt(l2);
+        const Vec3 wa = og - p;
+        PolygonEdge pe{i, wa - wa.dot(eh) * eh, dg - dg.dot(eh) * eh, wa.dot(e), dg.dot(e), l2};
+        if (!(leastSquaredDistance(pe.wPerp, pe.dPerp, lo, hi) < r2)) continue;
+        m_polyEdges.push_back(pe);
+        if (pe.de == 0) continue;
+        for (Real tc : {-pe.we / pe.de, (l2 - pe.we) / pe.de})
+            if (tc > lo && tc < hi) m_edgeCuts.push_back(tc);
+    }
+    if (m_polyEdges.empty()) return;
+    std::sort(m_edgeCuts.begin() + 1, m_edgeCuts.end());
+    m_edgeCuts.push_back(hi);
+    for (std::size_t ci = 0; ci + 1 < m_edgeCuts.size(); ++ci) {
+        const Real a = m_edgeCuts[ci], b = m_edgeCuts[ci + 1];
+        if (!(b > a)) continue;
+        // Every edge's closest feature on [a, b] (the one at the midpoint: a cut separates
+        // any two), as a quadratic in s = t - tRef. A vertex is dropped where an edge at it
+        // has its interior as feature (that edge is at least as near everywhere, and touches
+        // the vertex's distance tangentially at the cut), or kept once if both edges have it;
+        // features that stay outside the support on [a, b] are dropped too (where the
+        // envelope is below r2 they are not it).
+        const Real tRef = 0.5 * (a + b);
+        const std::size_t ne = m_polyEdges.size();
+        auto feature = [&](const PolygonEdge& pe) {  // 0: from vertex, 1: interior, 2: to vertex
+            const Real lam = (pe.we + tRef * pe.de) / pe.l2;
+            return lam <= 0 ? 0 : lam >= 1 ? 2 : 1;
+        };
+        m_quadratics.clear();
+        for (std::size_t ei = 0; ei < ne; ++ei) {
+            const PolygonEdge& pe = m_polyEdges[ei];
+            const int f = feature(pe);
+            EdgeQuadratic q;
+            if (f == 1) {
+                q.key = 2 * std::int64_t(pe.index) + 1;
+                q.w = pe.wPerp;
+                q.dp = pe.dPerp;
+            } else {
+                // The other edge at the vertex, if it reaches the support: kept edges are in
+                // index order, so it is the neighbour in the list
+                const PolygonEdge& other = m_polyEdges[f == 0 ? (ei + ne - 1) % ne : (ei + 1) % ne];
+                const std::uint32_t vi = f == 0 ? pe.index : (pe.index + 1) % n;
+                const bool adjacent = f == 0 ? (other.index + 1) % n == pe.index : (pe.index + 1) % n == other.index;
+                if (adjacent && ne > 1) {
+                    const int fo = feature(other);
+                    if (fo == 1) continue;              // its interior is nearer
+                    if (f == 0 && fo == 2) continue;    // the same vertex: the other edge keeps it
+                }
+                q.key = 2 * std::int64_t(vi);
+                q.w = og - v[vi];
+                q.dp = dg;
+            }
+            if (!(leastSquaredDistance(q.w, q.dp, a, b) < r2)) continue;
+            const Vec3 wr = q.w + tRef * q.dp;
+            q.a = q.dp.squaredNorm();
+            q.b = 2 * wr.dot(q.dp);
+            q.c = wr.squaredNorm();
+            m_quadratics.push_back(q);
+        }
+        const std::size_t k = m_quadratics.size();
+        const EdgeQuadratic* Q = m_quadratics.data();
+        if (k == 0) continue;
+        if (k == 1) {
+            emitPiece(Q[0].key, Q[0].w, Q[0].dp, a, b);
+            continue;
+        }
+        // The lower envelope by a sweep in s over [a - tRef, b - tRef]: the lowest feature
+        // just after s holds until the earliest root beyond s of its difference with another
+        // one, where that one goes below. Near such a crossing the two quadratics agree to
+        // within rounding, so a breakpoint misplaced by rounding costs only rounding in the
+        // value. Likewise comparisons within the noise level nu0 of the values (nu0 / L of
+        // the slopes, nu0 / L^2 of the curvatures, L the interval's length) may go either way
+        // at a cost of order nu0: M bounds every quadratic and its terms on the interval, W the
+        // terms that cancel in w + tRef dp (whose rounding every evaluation of d^2 shares).
+        const Real L = b - a;
+        Real M = 0, W = 0;
+        for (std::size_t i = 0; i < k; ++i) {
+            M = std::max(M, Q[i].c + 0.5 * L * std::fabs(Q[i].b) + 0.25 * L * L * Q[i].a);
+            W = std::max(W, Q[i].w.norm() + (std::fabs(tRef) + L) * std::sqrt(Q[i].a));
+        }
+        const Real nu0 = 64 * kMachineEpsilon * (M + W * std::sqrt(M)), nu1 = nu0 / L, nu2 = nu1 / L;
+        // q_j clearly below q_c just after s: by value, else slope, else curvature
+        auto below = [&](std::size_t j, std::size_t c, Real s) {
+            const Real da = Q[j].a - Q[c].a, db = Q[j].b - Q[c].b, dc = Q[j].c - Q[c].c;
+            const Real val = (da * s + db) * s + dc;
+            if (val < -nu0) return true;
+            if (val > nu0) return false;
+            const Real slope = 2 * da * s + db;
+            if (slope < -nu1) return true;
+            if (slope > nu1) return false;
+            return da < -nu2;
+        };
+        // The lowest just after s, starting from c (below is antisymmetric, so a chain of
+        // switches is short; it is bounded all the same)
+        auto settle = [&](std::size_t c, Real s) {
+            for (std::size_t pass = 0; pass <= k; ++pass) {
+                bool moved = false;
+                for (std::size_t j = 0; j < k; ++j) {
+                    if (j != c && below(j, c, s)) {
+                        c = j;
+                        moved = true;
+                    }
+                }
+                if (!moved) break;
+            }
+            return c;
+        };
+        // The earliest root beyond s where q_j - q_c turns negative, or infinity. The roots
+        // are those of the difference taken in index order, so both edges of a pair see the
+        // same ones.
+        auto crossing = [&](std::size_t j, std::size_t c, Real s) {
+            const std::size_t i0 = std::min(j, c), i1 = std::max(j, c);
+            const Real ca = Q[i1].a - Q[i0].a, cb = Q[i1].b - Q[i0].b, cc = Q[i1].c - Q[i0].c;
+            Real r0, r1;
+            if (solveQuadratic(ca, cb, cc, r0, r1) == 0) return kInfinity;
+            const Real sgn = j == i1 ? 1 : -1;  // q_j - q_c = sgn (q_i1 - q_i0)
+            Real r;
+            if (ca == 0) {
+                if (!(sgn * cb < 0)) return kInfinity;  // linear, not decreasing
+                r = r0;
+            } else if (sgn * ca > 0) {
+                if (!(r0 < r1)) return kInfinity;  // a tangency from above
+                r = r0;                            // negative between the roots
+            } else {
+                r = r1;  // negative beyond the roots
+            }
+            return r > s ? r : kInfinity;
+        };
+        std::size_t cur = settle(0, a - tRef);
+        Real s = a - tRef, tPrev = a;
+        // A lower envelope of k quadratics, each pair crossing at most twice, has at most
+        // 2k - 1 pieces; the bound guards against rounding making a loop of it
+        for (std::size_t iter = 0;; ++iter) {
+            Real next = kInfinity;
+            std::size_t who = k;
+            if (iter < 4 * k + 8) {
+                for (std::size_t j = 0; j < k; ++j) {
+                    if (j == cur) continue;
+                    const Real sj = crossing(j, cur, s);
+                    if (sj < next) {
+                        next = sj;
+                        who = j;
+                    }
+                }
+            }
+            const Real t = who == k ? b : std::min(b, std::max(tPrev, tRef + next));
+            emitPiece(Q[cur].key, Q[cur].w, Q[cur].dp, tPrev, t);
+            if (!(t < b)) break;
+            tPrev = t;
+            s = next;
+            cur = settle(who, s);
+        }
     }
 }
 

@@ -6,10 +6,14 @@
 #include <algorithm>
 #include <random>
 
+#include "support/notch_polygons.h"
 #include "support/random_trees.h"
 
 using namespace blobtree;
+using blobtree::testing::NotchPolygon;
 using blobtree::testing::RandomTrees;
+using blobtree::testing::nearestEdge;
+using blobtree::testing::notchPolygon;
 
 namespace {
 
@@ -147,8 +151,30 @@ TEST_CASE("exact and generic paths agree on polynomial scenes", "[raymarch][blob
             Real s = r.integer(0, 4) == 0 ? -0.5 : r.uniform(0.5, 1.5);
             Real R = r.uniform(0.4, 1.2);
             Vec3 c = r.vec(2);
-            switch (r.integer(0, 4)) {
+            switch (r.integer(0, 6)) {
                 case 0: prims.push_back(point(c, R, s, k)); break;
+                case 5:
+                case 6: {
+                    // A non-convex polygon in a random plane: an L or a star with 5 to 8 points
+                    Vec3 u = r.vec(1).normalized(), v = u.unitOrthogonal();
+                    std::vector<Vec3> vs;
+                    Real rad = r.uniform(0.3, 0.8);
+                    if (r.integer(0, 1)) {
+                        Real w = r.uniform(0.25, 0.6);
+                        const Real pts[6][2] = {{0, 0}, {1, 0}, {1, w}, {w, w}, {w, 1}, {0, 1}};
+                        for (const auto& q : pts) vs.push_back(c + rad * (q[0] * u + q[1] * v));
+                    } else {
+                        int points = r.integer(5, 8);
+                        Real inner = r.uniform(0.3, 0.6);
+                        for (int j = 0; j < 2 * points; ++j) {
+                            Real a = kPi * j / points, rj = rad * (j % 2 ? inner : 1);
+                            vs.push_back(c + rj * (std::cos(a) * u + std::sin(a) * v));
+                        }
+                    }
+                    REQUIRE(!PolygonSkeleton::make(vs).convex);
+                    prims.push_back(polygon(vs, R, s, k));
+                    break;
+                }
                 case 3:
                     prims.push_back(triangle(c, c + r.vec(0.8) + Vec3(0.3, 0, 0), c + r.vec(0.8) + Vec3(0, 0.3, 0),
                                              R, s, k));
@@ -205,6 +231,64 @@ TEST_CASE("exact and generic paths agree on polynomial scenes", "[raymarch][blob
         }
     }
     CHECK(compared > 500);
+}
+
+TEST_CASE("exact hits through a polygon's concave notch agree with a dense-sampling reference",
+          "[raymarch][blob]") {
+    // Rays just above the plane of an L (across its notch: the nearest edge passes from one side
+    // of the reflex corner to the other) and of a U (across its gap: from one tooth's inner side
+    // to the other's, non-adjacent edges). The surface runs around both sides, so the ray leaves
+    // it near the first side and meets it again near the second, where only the second side's
+    // distance gives the right crossing.
+    RandomTrees r(29);
+    int rays = 0, secondSide = 0, compared = 0;
+    for (int trial = 0; trial < 60; ++trial) {
+        const bool gap = trial % 2 == 1;
+        const NotchPolygon np = notchPolygon(r, gap);
+        const std::vector<Vec3>& vs = np.vertices;
+        REQUIRE(!PolygonSkeleton::make(vs).convex);
+        KernelSpec k = trial % 4 < 2 ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(2, 5));
+        Tree t = polygon(vs, r.uniform(0.4, 0.7), 1, k);
+        FieldParams fp;
+        fp.iso = r.uniform(0.4, 0.6);
+        Program p = compile(t, fp);
+        REQUIRE(isPiecewisePolynomial(p));
+        ReferenceEvaluator ref(t, fp);
+        IntersectOptions exact, generic;
+        exact.method = IntersectMethod::Exact;
+        generic.method = IntersectMethod::Generic;
+        BlobIntersector be(p, exact), bg(p, generic);
+        REQUIRE(be.exact());
+        for (int j = 0; j < 20; ++j) {
+            Real z = r.uniform(0.01, 0.12) * (r.integer(0, 1) ? 1 : -1);
+            const auto [a, b] = np.sides(r, z);
+            // Starting between the two sides, outside the solid, towards the second side
+            Vec3 mid = 0.5 * (a + b);
+            if (ref.value(mid) >= fp.iso) continue;
+            Ray ray(mid, (b - a) * r.uniform(0.5, 2));
+            const Real t1 = 6 / r.uniform(0.5, 2);
+            ++rays;
+            INFO("trial " << trial << " ray " << j << " o " << ray.o.transpose() << " d " << ray.d.transpose());
+            Real tRef, step;
+            bool refHit = referenceFirstHit(ref, fp.iso, ray, 0, t1, 8000, tRef, step);
+            BlobHit he, hg;
+            bool ge = be.closestHit(ray, 0, t1, he);
+            bool gg = bg.closestHit(ray, 0, t1, hg);
+            REQUIRE(ge == refHit);
+            REQUIRE(gg == refHit);
+            if (!refHit) continue;
+            REQUIRE(std::fabs(he.t - tRef) * ray.d.norm() <= 1e-9 * p.scale());
+            REQUIRE(std::fabs(he.t - hg.t) * ray.d.norm() <= 1e-9 * p.scale());
+            ++compared;
+            // The nearest edge changed between the start and the hit, from one side to the other
+            int e0 = nearestEdge(vs, ray.o), e1 = nearestEdge(vs, he.p);
+            const int s0 = gap ? 3 : 2, s1 = gap ? 5 : 3;
+            if ((e0 == s0 && e1 == s1) || (e0 == s1 && e1 == s0)) ++secondSide;
+        }
+    }
+    INFO("rays " << rays << " compared " << compared << " second side " << secondSide);
+    CHECK(compared > 400);
+    CHECK(secondSide > 150);
 }
 
 TEST_CASE("normals agree with the analytic gradient at every scale", "[raymarch][blob]") {

@@ -3,13 +3,17 @@
 /// The field along a ray as a piecewise polynomial, for exact ray intersection.
 ///
 /// Along the ray o + t d the squared distance to a point is quadratic in t; to a segment, a box,
-/// a triangle or a convex polygon it is piecewise quadratic, with breakpoints where the closest
+/// a triangle or a polygon it is piecewise quadratic, with breakpoints where the closest
 /// feature changes (where the projection onto the segment leaves [0, 1]; where the ray crosses
-/// the box's planes; the walls of the polygon's Voronoi regions). Circles (d^2 holds
-/// sqrt(x^2 + y^2)) and non-convex polygons (bisectors of non-adjacent edges are curved) are
-/// not piecewise polynomial and take the generic path. So a
-/// kernel that is a polynomial in d^2 (`poly`, `wyvill`) makes each primitive's contribution a
-/// piecewise polynomial in t inside its support. The supports the ray crosses (found through the
+/// the box's planes; for a convex polygon, the walls of its Voronoi regions, which are planes).
+/// A non-convex polygon's distance is the height over its plane where the point projects
+/// inside it, else the least of its edges' distances. Which one applies changes where the ray
+/// crosses the planes through the edges along the normal; the bisectors of non-adjacent edges
+/// are curved, but along the ray each edge's squared distance is piecewise quadratic, so their
+/// lower envelope is too, with breakpoints where two of them cross (found by a sweep along the
+/// ray). Circles (d^2 holds sqrt(x^2 + y^2)) are not piecewise polynomial and take the generic
+/// path. So a kernel that is a polynomial in d^2 (`poly`, `wyvill`) makes each primitive's
+/// contribution a piecewise polynomial in t inside its support. The supports the ray crosses (found through the
 /// program's BVHs) split the ray into spans with a fixed active set; on each span the field is
 /// one polynomial, returned here in the local variable s = t - t0 for accuracy.
 
@@ -30,8 +34,8 @@ struct PolynomialSpan {
 };
 
 /// True if the exact path applies: the program is a sum (through transforms) of point, segment,
-/// box, triangle and convex polygon (at most 16 vertices) primitives with polynomial kernels,
-/// and no other node.
+/// box, triangle and polygon (convex or not, any number of vertices) primitives with polynomial
+/// kernels, and no other node.
 bool isPiecewisePolynomial(const Program& program);
 
 /// Spans of a ray, front to back. Holds per-thread scratch; reuse it across rays.
@@ -67,8 +71,34 @@ private:
     struct GroupRay {
         Vec3 o, d, invD;
     };
+    /// d^2 = |w + t dp|^2 on [lo, hi]: one piece of a primitive's squared distance.
+    struct Piece {
+        Vec3 w, dp;
+        Real lo, hi;
+    };
+    /// An edge of a non-convex polygon along one stretch of the ray outside its projection.
+    struct PolygonEdge {
+        std::uint32_t index;  ///< from vertex index to index + 1
+        Vec3 wPerp, dPerp;    ///< distance to the edge's line: |wPerp + t dPerp|
+        Real we, de, l2;      ///< the projection onto the edge is (we + t de) / l2 of its length
+    };
+    /// One edge's closest feature on an interval, as a quadratic in s = t - tRef.
+    struct EdgeQuadratic {
+        Vec3 w, dp;       ///< d^2 = |w + t dp|^2
+        Real a, b, c;     ///< d^2 = a s^2 + b s + c
+        std::int64_t key; ///< the feature: 2 v for vertex v, 2 i + 1 for the interior of edge i
+    };
     static bool laterNode(const Node& a, const Node& b) { return a.tNear > b.tNear; }
     void consider(std::uint32_t group, std::uint32_t member);
+    /// The pieces of a non-convex polygon's squared distance along o + t d on [tMin, tMax]
+    /// that can come within the support (d^2 < r2), into m_pieces.
+    void nonConvexPolygonPieces(const PolygonSkeleton& poly, const Vec3& o, const Vec3& d, Real tMin,
+                                Real tMax, Real r2);
+    /// The lower envelope of the edges in m_polyEdges on [lo, hi], outside the projection.
+    void edgeEnvelopePieces(const PolygonSkeleton& poly, const Vec3& o, const Vec3& d, Real lo, Real hi,
+                            Real r2);
+    /// Appends a piece to m_pieces, extending the last one if it is the same feature's.
+    void emitPiece(std::int64_t key, const Vec3& w, const Vec3& dp, Real lo, Real hi);
     void pushNode(const Node& n);
     void pushPending(std::uint32_t entry);
     std::uint32_t popPending();
@@ -84,6 +114,14 @@ private:
     std::vector<std::uint32_t> m_active;  ///< entries whose support holds the current t
     std::size_t m_opened = 0;
     Real m_t = 0;                         ///< start of the next span
+    // Scratch for polygons, reused across rays (sized by the largest polygon met)
+    std::vector<Real> m_cuts;                  ///< breakpoints along the ray
+    std::vector<Real> m_edgeCuts;              ///< breakpoints of the edges' features
+    std::vector<Vec2> m_polyPlane;             ///< vertices in the polygon's plane frame
+    std::vector<PolygonEdge> m_polyEdges;      ///< edges that can reach the support
+    std::vector<EdgeQuadratic> m_quadratics;   ///< their features on one interval
+    std::vector<Piece> m_pieces;               ///< pieces of one polygon
+    std::int64_t m_lastKey = -2;               ///< feature of m_pieces.back()
 };
 
 }  // namespace blobtree
