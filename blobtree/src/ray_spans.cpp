@@ -655,9 +655,12 @@ bool RaySpans::next(PolynomialSpan& span) {
         }
         m_t = t1;
         if (!(t1 > t)) continue;
-        // Sum the active primitives' polynomials in s = t' - t
+        // Sum the active primitives' polynomials in s = t' - tc about the span's midpoint
         span.t0 = t;
         span.t1 = t1;
+        span.tc = std::isfinite(t1) ? 0.5 * (t + t1) : t;
+        const Real h = std::isfinite(t1) ? std::max(span.tc - t, t1 - span.tc) : kInfinity;
+        span.magnitude = 0;
         span.degree = 0;
         span.active = int(m_active.size());
         std::fill(span.c, span.c + PolynomialSpan::kMaxDegree + 1, Real(0));
@@ -668,8 +671,8 @@ bool RaySpans::next(PolynomialSpan& span) {
             Real kc[17];
             int nk = k.polynomialCoefficients(kc);
             if (nk <= 0) continue;  // not reached: isPiecewisePolynomial checked the kernels
-            // u(s) = (A s^2 + B s + C) / R^2 with w = w0 + t d
-            Vec3 w = en.w0 + t * en.d;
+            // u(s) = A s^2 + B s + C with w = w0 + tc d, over R^2
+            Vec3 w = en.w0 + span.tc * en.d;
             Real invR2 = g.invR2[en.member];
             Real A = en.d.squaredNorm() * invR2, B = 2 * w.dot(en.d) * invR2,
                  C = w.squaredNorm() * invR2;
@@ -692,6 +695,10 @@ bool RaySpans::next(PolynomialSpan& span) {
             }
             Real s = g.strength[en.member];
             for (int j = 0; j <= deg; ++j) span.c[j] += s * p[j];
+            const Real U = (A * h + std::fabs(B)) * h + C;
+            Real km = std::fabs(kc[nk - 1]);
+            for (int i = nk - 2; i >= 0; --i) km = km * U + std::fabs(kc[i]);
+            span.magnitude += std::fabs(s) * km;
             span.degree = std::max(span.degree, deg);
         }
         span.c[0] -= pd.params.iso;

@@ -50,10 +50,10 @@ Real monotoneRoot(const Real* c, int n, Real lo, Real flo, Real hi, Real fhi) {
     return std::fabs(flo) < std::fabs(fhi) ? lo : hi;
 }
 
-/// True if the polynomial sum c[i] s^i keeps one strict sign on [0, L], proven from its
-/// Bernstein coefficients on that interval (the polynomial is a convex combination of them),
-/// each widened by a bound on its own rounding. False when unsure.
-bool keepsSign(const Real* c, int n, Real L) {
+/// True if the polynomial sum c[i] s^i keeps one strict sign, by more than @p slack, between
+/// 0 and L (either sign), proven from its Bernstein coefficients there (the polynomial is a
+/// convex combination of them), each widened by a bound on its own rounding. False when unsure.
+bool keepsSign(const Real* c, int n, Real L, Real slack) {
     // a_i = c_i L^i: the polynomial in x = s / L on [0, 1]
     Real a[PolynomialSpan::kMaxDegree + 1];
     Real p = 1;
@@ -69,7 +69,7 @@ bool keepsSign(const Real* c, int n, Real L) {
             r *= Real(k - i) / Real(n - i);
         }
         if (!std::isfinite(b) || !std::isfinite(mag)) return false;
-        Real err = g * mag;
+        Real err = g * mag + slack;
         int sk = b > err ? 1 : b < -err ? -1 : 0;
         if (sk == 0 || (sign != 0 && sk != sign)) return false;
         sign = sk;
@@ -198,26 +198,28 @@ bool BlobIntersector::traceExact(const Ray& ray, Real t0, Real t1, Mode mode,
     bool found = false;
     while (m_spans->next(span)) {
         ++m_stats.spans;
-        if (keepsSign(span.c, span.degree, span.t1 - span.t0)) continue;
-        int n = polynomialRootsIn(span.c, span.degree, 0, span.t1 - span.t0, roots, mode != Mode::All);
+        // The span's polynomial in s = t - tc on [t0 - tc, t1 - tc]; both halves keep the
+        // sign of c[0] if they keep one
+        const Real sLo = span.t0 - span.tc, sHi = span.t1 - span.tc, fieldError = span.errorBound();
+        if (keepsSign(span.c, span.degree, sLo, fieldError) && keepsSign(span.c, span.degree, sHi, fieldError))
+            continue;
+        int n = polynomialRootsIn(span.c, span.degree, sLo, sHi, roots, mode != Mode::All);
         for (int i = 0; i < n; ++i) {
             BlobHit h;
-            Real t = span.t0 + roots[i];
+            Real t = span.tc + roots[i];
             Real d;
             hornerDerivative(span.c, span.degree, roots[i], d);
             h.entering = d > 0;
-            // The root's error from the polynomial's rounding: the error bound of its
-            // construction and Horner evaluation, over the slope. Polish on the field itself
-            // only where that exceeds the requested tolerance.
-            Real s = roots[i], mag = 0, sp = 1;
-            for (int j = 0; j <= span.degree; ++j, sp *= std::fabs(s)) mag += std::fabs(span.c[j]) * sp;
-            Real rootError = gamma(4 * span.degree + 16 * span.active) * mag / std::fabs(d);
+            // The root's error from the polynomial's rounding: the span's bound on it over the
+            // slope. Polish on the field itself only where that exceeds the requested
+            // tolerance, in a bracket that holds the field's crossing if the slope holds.
+            Real rootError = fieldError / std::fabs(d);
             Real want = m_options.tolerance * m_scale / dn;
             h.t = t;
             h.p = ray.at(t);
             if (!(rootError <= want)) {
-                Real w = std::max(want, 4 * kMachineEpsilon * std::fabs(t));
-                Real lo = t - w, hi = t + w;
+                Real w = std::max({want, 2 * rootError, 4 * kMachineEpsilon * std::fabs(t)});
+                Real lo = std::max(t - w, span.t0), hi = std::min(t + w, span.t1);
                 Real flo = field(ray, lo), fhi = field(ray, hi);
                 if ((flo < 0) != (fhi < 0) && flo != 0 && fhi != 0) refine(ray, lo, flo, hi, fhi, h);
             }

@@ -147,7 +147,7 @@ TEST_CASE("exact and generic paths agree on polynomial scenes", "[raymarch][blob
         std::vector<Tree> prims;
         int n = r.integer(1, 40);
         for (int i = 0; i < n; ++i) {
-            KernelSpec k = r.integer(0, 1) ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(1, 6));
+            KernelSpec k = r.integer(0, 1) ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(1, 16));
             Real s = r.integer(0, 4) == 0 ? -0.5 : r.uniform(0.5, 1.5);
             Real R = r.uniform(0.4, 1.2);
             Vec3 c = r.vec(2);

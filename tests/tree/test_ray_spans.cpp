@@ -104,7 +104,7 @@ Tree shapedPolygon(RandomTrees& r, const Vec3& c, Real R, Real s, const KernelSp
 }
 
 Tree exactPrimitive(RandomTrees& r) {
-    KernelSpec k = r.integer(0, 1) ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(1, 8));
+    KernelSpec k = r.integer(0, 1) ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(1, 16));
     Real s = r.integer(0, 4) == 0 ? -0.5 : r.uniform(0.5, 1.5);
     Real R = r.uniform(0.2, 0.8);
     Vec3 c = r.vec(2);
@@ -151,7 +151,8 @@ Real horner(const PolynomialSpan& s, Real x) {
 
 struct SpanStats {
     int rays = 0, spans = 0, gapSamples = 0;
-    Real worst = 0;
+    Real worst = 0;         ///< largest error over the field's size
+    Real worstOfBound = 0;  ///< largest error over the span's own bound
 };
 
 /// Largest |f| sampled over the box, at least 1: the scale of the tolerances.
@@ -192,12 +193,19 @@ std::vector<PolynomialSpan> checkSpans(RaySpans& spans, const ReferenceEvaluator
         for (int j = 0; j < samples; ++j) {
             Real u = j == 0 ? 0.5 : r.uniform(0, 1);
             Real tt = sp.t0 + u * (sp.t1 - sp.t0);
-            Real want = ref.value(o + tt * d) - fp.iso;
-            Real got = horner(sp, tt - sp.t0);
-            Real err = std::fabs(got - want) / mag;
-            st.worst = std::max(st.worst, err);
-            INFO("t " << tt << " field " << want << " span " << got);
-            REQUIRE(err <= 1e-10);
+            Vec3 grad;
+            Real want = ref.valueAndGradient(o + tt * d, grad) - fp.iso;
+            Real got = horner(sp, tt - sp.tc);
+            Real err = std::fabs(got - want);
+            st.worst = std::max(st.worst, err / mag);
+            st.worstOfBound = std::max(st.worstOfBound, err / sp.errorBound());
+            INFO("t " << tt << " field " << want << " span " << got << " bound " << sp.errorBound());
+            // The span's own rounding bound, plus the reference's: 1e-14 of the field's size,
+            // and the rounding of the point o + t d (and of the pieces' w0 = o - p), a few ulps
+            // of |o| + |t d|, times the gradient
+            Real position = 8 * kMachineEpsilon * (o.norm() + std::fabs(tt) * d.norm()) * grad.norm();
+            REQUIRE(err <= sp.errorBound() + 1e-14 * mag + position);
+            REQUIRE(err <= 1e-10 * mag);
         }
         prev = sp.t1;
         ++st.spans;
@@ -251,7 +259,7 @@ TEST_CASE("ray spans match the field and cover its support", "[tree][spans]") {
             }
         }
     }
-    INFO("worst span error " << st.worst);
+    INFO("worst span error " << st.worst << " of the field, " << st.worstOfBound << " of its bound");
     CHECK(st.rays == 30 * 60);
     CHECK(st.spans > 5000);
     CHECK(st.gapSamples > 5000);
@@ -260,9 +268,8 @@ TEST_CASE("ray spans match the field and cover its support", "[tree][spans]") {
 
 TEST_CASE("ray spans of non-convex and many-sided polygons", "[tree][spans]") {
     // Polygons only, rays aimed at points near them and often close to their planes: every
-    // span holds polygon pieces, many of them lower envelopes of several edges. Kernels of
-    // degree at most 6 in d^2: a span's monomials of degree 16 lose some 1e-10 of the field over
-    // the long spans of grazing rays, which would blur what is checked here.
+    // span holds polygon pieces, many of them lower envelopes of several edges. Kernels up to
+    // degree 16 in d^2 (32 in t) over the long spans of grazing rays.
     SpanStats st;
     for (std::uint64_t seed = 1; seed <= 40; ++seed) {
         RandomTrees r(seed * 104729);
@@ -270,7 +277,7 @@ TEST_CASE("ray spans of non-convex and many-sided polygons", "[tree][spans]") {
         std::vector<std::vector<Vec3>> shapes;
         int n = r.integer(0, 2) == 0 ? r.integer(1, 3) : r.integer(10, 40);
         for (int i = 0; i < n; ++i) {
-            KernelSpec k = r.integer(0, 1) ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(1, 6));
+            KernelSpec k = r.integer(0, 1) ? KernelSpec::wyvill() : KernelSpec::poly(r.integer(1, 16));
             Real s = r.integer(0, 4) == 0 ? -0.5 : r.uniform(0.5, 1.5);
             shapes.emplace_back();
             prims.push_back(shapedPolygon(r, r.vec(2), r.uniform(0.1, 0.6), s, k, &shapes.back()));
@@ -308,7 +315,7 @@ TEST_CASE("ray spans of non-convex and many-sided polygons", "[tree][spans]") {
             checkSpans(spans, ref, fp, mag, r, o, d, 0, tMax, 12, st);
         }
     }
-    INFO("worst span error " << st.worst);
+    INFO("worst span error " << st.worst << " of the field, " << st.worstOfBound << " of its bound");
     CHECK(st.rays == 40 * 50);
     CHECK(st.spans > 5000);
 }
@@ -364,7 +371,7 @@ TEST_CASE("ray spans through a polygon's concave notch", "[tree][spans]") {
         }
         if (changed) ++(gap ? gapChanges : notchChanges);
     }
-    INFO("worst span error " << st.worst);
+    INFO("worst span error " << st.worst << " of the field, " << st.worstOfBound << " of its bound");
     CHECK(notchChanges > 100);
     CHECK(gapChanges > 100);
 }

@@ -15,7 +15,7 @@
 /// path. So a kernel that is a polynomial in d^2 (`poly`, `wyvill`) makes each primitive's
 /// contribution a piecewise polynomial in t inside its support. The supports the ray crosses (found through the
 /// program's BVHs) split the ray into spans with a fixed active set; on each span the field is
-/// one polynomial, returned here in the local variable s = t - t0 for accuracy.
+/// one polynomial, returned here in the local variable s = t - tc for accuracy.
 
 #include <blobtree/tree/program.h>
 
@@ -24,13 +24,27 @@
 
 namespace blobtree {
 
-/// f(t) - iso = sum c[i] (t - t0)^i on [t0, t1].
+/// f(t) - iso = sum c[i] (t - tc)^i on [t0, t1], expanded about the span's midpoint tc: there
+/// each primitive's u = d^2 / R^2 is a quadratic whose terms stay below 1 + (its range on the
+/// span), where an expansion about an end lets them grow to several times that, and a kernel of
+/// degree k raises that growth to the power k in the coefficients' rounding.
 struct PolynomialSpan {
     static constexpr int kMaxDegree = 32;
     Real t0 = 0, t1 = 0;
+    Real tc = 0;  ///< the expansion's centre
     int degree = 0;
     Real c[kMaxDegree + 1] = {};
     int active = 0;  ///< primitives contributing on the span
+    /// sum |strength| sum_i |k_i| U^i over the active primitives, with U = A h^2 + |B| h + C for
+    /// each one's u = A s^2 + B s + C, h half the span's length and sum k_i u^i its kernel: the
+    /// polynomial in absolute values that bounds every term of the coefficients' construction
+    /// and of their evaluation on the span.
+    Real magnitude = 0;
+    /// Bound on the rounding of the coefficients and of a Horner evaluation anywhere on the
+    /// span, against the field at the points w0 + t d the pieces hold: per primitive, A, B, C
+    /// carry 5 roundings each, raised to powers below the degree, the construction 4 per
+    /// degree-2 step; then the strengths, the sum over the active set and the evaluation.
+    Real errorBound() const { return gamma(8 * degree + 2 * active + 8) * magnitude; }
 };
 
 /// True if the exact path applies: the program is a sum (through transforms) of point, segment,
