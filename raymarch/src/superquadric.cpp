@@ -46,11 +46,43 @@ inline Range widen(const Range& r, Real mag) {
 }
 inline Real sgn(Real x) { return std::copysign(Real(1), x); }
 
-/// Ranges of |x|, |y|, |z| over a cell and the signs of x, y, z on its piece.
+/// Ranges of |x|, |y|, |z| over a cell and at its two ends, and the signs of x, y, z on its
+/// piece.
 struct Cell {
     Range a[3];
+    Range end[2][3];
     Real sign[3] = {1, 1, 1};
 };
+
+inline Real magnitude(const Range& r) { return std::max(std::fabs(r.lo), std::fabs(r.hi)); }
+
+/// Ranges of |x| / N and |y| / N over a cell, N = (|x|^p + |y|^p)^(1/p). On a piece the ratio
+/// |y| / |x| is monotone in s (a ratio of linear functions of constant sign), so its range
+/// comes from the cell's ends; |x| / N = (1 + (|y| / |x|)^p)^(-1/p) and |y| / N likewise.
+/// These factors of the gradient of N vary only as fast as the direction of (x, y), where
+/// |x|^(p-1) and N^(1-p) separately vary much faster.
+inline void normRatios(const Cell& c, Real p, Range& rx, Range& ry) {
+    // Range of |y| / |x| at an end (its ranges of |x| and |y| cover rounding)
+    auto ratio = [](const Range& x, const Range& y) {
+        return Range{y.lo / x.hi, x.lo > 0 ? y.hi / x.lo : kInfinity};
+    };
+    Range q0 = ratio(c.end[0][0], c.end[0][1]), q1 = ratio(c.end[1][0], c.end[1][1]);
+    Real qlo = std::min(q0.lo, q1.lo), qhi = std::max(q0.hi, q1.hi);
+    // x or y may pass through 0 on the cell (a cut rounded to the wrong side)
+    if (c.a[0].lo == 0) qhi = kInfinity;
+    if (c.a[1].lo == 0) qlo = 0;
+    if (std::isnan(qlo) || std::isnan(qhi)) {
+        rx = ry = Range{0, 1};
+        return;
+    }
+    auto f = [p](Real q) { return std::pow(1 + std::pow(q, p), -1 / p); };  // decreasing
+    rx = Range{f(qhi), f(qlo)};
+    ry = Range{f(1 / qlo), f(1 / qhi)};
+    // Rounding of pow and of the divisions
+    Real w = gamma(8);
+    rx = Range{rx.lo * (1 - w), std::min(Real(1), rx.hi * (1 + w))};
+    ry = Range{ry.lo * (1 - w), std::min(Real(1), ry.hi * (1 + w))};
+}
 
 // ---------------------------------------------------------------------------------------
 // The three shapes: value, value and derivative along d, and enclosures.
@@ -88,15 +120,20 @@ struct SuperellipsoidF {
         Range f{h.lo + w.lo - 1, h.hi + w.hi - 1};
         return widen(f, h.hi + w.hi + 1);
     }
+    /// dF/ds = a1 N^(a1-1) ((|x|/N)^(a2-1) sx dx + (|y|/N)^(a2-1) sy dy) + a1 |z|^(a1-1) sz dz
+    /// with N = (|x|^a2 + |y|^a2)^(1/a2) (so that h = N^a1), s the signs on the piece.
     Range derivativeRange(const Cell& c, const Vec3& d) const {
-        Range gx = scale(powRange(c.a[0], a2 - 1), a2 * c.sign[0] * d.x());
-        Range gy = scale(powRange(c.a[1], a2 - 1), a2 * c.sign[1] * d.y());
-        Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
-        Range dh = mul(scale(powRange(uv, beta - 1), beta), add(gx, gy));
+        Range rx, ry;
+        normRatios(c, a2, rx, ry);
+        Range gx = scale(powRange(rx, a2 - 1), c.sign[0] * d.x());
+        Range gy = scale(powRange(ry, a2 - 1), c.sign[1] * d.y());
+        Range n = powRange(add(powRange(c.a[0], a2), powRange(c.a[1], a2)), 1 / a2);
+        Range f = scale(powRange(n, a1 - 1), a1);
+        Range dh = mul(f, add(gx, gy));
         Range dw = scale(powRange(c.a[2], a1 - 1), a1 * c.sign[2] * d.z());
         Range r = add(dh, dw);
         if (isBad(r)) return entireRange();
-        return widen(r, std::max(std::fabs(r.lo), std::fabs(r.hi)));
+        return widen(r, magnitude(f) * (magnitude(gx) + magnitude(gy)) + magnitude(dw));
     }
 };
 
@@ -152,12 +189,17 @@ struct SupertoroidF {
         Range f{q.lo + w.lo - 1, q.hi + w.hi - 1};
         return widen(f, q.hi + w.hi + 1);
     }
+    /// dF/ds = a1 / r ((|s - R| / r)^(a1-1) sign(s - R) ds + (|z| / r)^(a1-1) sz dz) with
+    /// ds = (|x|/s)^(a2-1) sx dx + (|y|/s)^(a2-1) sy dy (s the signs on the piece).
     Range derivativeRange(const Cell& c, const Vec3& d) const {
-        Range gx = scale(powRange(c.a[0], a2 - 1), c.sign[0] * d.x());
-        Range gy = scale(powRange(c.a[1], a2 - 1), c.sign[1] * d.y());
+        Range rx, ry;
+        normRatios(c, a2, rx, ry);
+        Range gx = scale(powRange(rx, a2 - 1), c.sign[0] * d.x());
+        Range gy = scale(powRange(ry, a2 - 1), c.sign[1] * d.y());
+        Range ds = widen(add(gx, gy), magnitude(gx) + magnitude(gy));
         Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
-        Range ds = mul(powRange(uv, 1 / a2 - 1), add(gx, gy));
-        Range s = powRange(uv, 1 / a2);
+        Range s = widen(powRange(uv, 1 / a2), major + minor);
+        s.lo = std::max(Real(0), s.lo);
         Range sign = (s.lo <= major && major <= s.hi)
                          ? Range{-1, 1}
                          : (s.lo > major ? Range{1, 1} : Range{-1, -1});
@@ -167,7 +209,7 @@ struct SupertoroidF {
             scale(powRange(scale(c.a[2], 1 / minor), a1 - 1), a1 / minor * c.sign[2] * d.z());
         Range r = add(dq, dz);
         if (isBad(r)) return entireRange();
-        return widen(r, std::max(std::fabs(r.lo), std::fabs(r.hi)));
+        return widen(r, magnitude(dq) + magnitude(dz));
     }
 };
 
@@ -206,19 +248,25 @@ struct RatioquadricF {
     }
     Range derivativeRange(const Cell& c, const Vec3& d) const {
         Range r{0, 0};
+        Real mag = 0;
         for (int i = 0; i < 3; ++i) {
             Real ulo = sqr(c.a[i].lo), uhi = sqr(c.a[i].hi);
             // g' decreases in u, 2|x| increases: both non-negative
-            Range term{dg(uhi, p[i]) * 2 * c.a[i].lo, dg(ulo, p[i]) * 2 * c.a[i].hi};
-            r = add(r, scale(term, c.sign[i] * d[i]));
+            Range term = scale(Range{dg(uhi, p[i]) * 2 * c.a[i].lo, dg(ulo, p[i]) * 2 * c.a[i].hi},
+                               c.sign[i] * d[i]);
+            r = add(r, term);
+            mag += magnitude(term);
         }
         if (isBad(r)) return entireRange();
-        return widen(r, std::max(std::fabs(r.lo), std::fabs(r.hi)));
+        return widen(r, mag);
     }
 };
 
 // ---------------------------------------------------------------------------------------
 // The crossing engine
+
+/// Cells examined per chord before the remaining ones are treated as narrow.
+constexpr int kCellBudget = 4096;
 
 /// The part of the ray inside the shape's box, with the origin moved to the box entry.
 struct Chord {
@@ -227,6 +275,8 @@ struct Chord {
     Real tEnter = 0;        ///< t of the shifted origin
     Real sLo = 0, sHi = 0;  ///< [tMin, tMax] clipped to the box, in s = t - tEnter
     Real diag = 0;
+    bool startsOnBox = false;  ///< sLo is the box entry (not clipped by tMin)
+    bool endsOnBox = false;    ///< sHi is the box exit (not clipped by tMax)
     bool valid = false;
 };
 
@@ -245,8 +295,25 @@ Chord makeChord(const Ray& ray, const Shape& shape, Real tMin, Real tMax) {
     ch.sLo = lo - b0;
     ch.sHi = hi - b0;
     ch.diag = box.diagonal();
+    ch.startsOnBox = lo == b0;
+    ch.endsOnBox = hi == b1;
     ch.valid = true;
     return ch;
+}
+
+/// Ranges of |x|, |y|, |z| over the points o + s d, s in [a, b], widened by the rounding of
+/// the computed end points (a = b gives a point).
+inline void coordinateRanges(const Vec3& o, const Vec3& d, Real a, Real b, Cell& cell) {
+    Vec3 pa = o + a * d, pb = o + b * d;
+    Real sm = std::max(std::fabs(a), std::fabs(b));
+    for (int i = 0; i < 3; ++i) {
+        Real slack = 2 * kMachineEpsilon * (std::fabs(o[i]) + sm * std::fabs(d[i]));
+        Real xa = std::fabs(pa[i]), xb = std::fabs(pb[i]);
+        Real lo = (pa[i] * pb[i] <= 0) ? 0 : std::min(xa, xb);
+        cell.a[i] = Range{std::max(Real(0), lo - slack), std::max(xa, xb) + slack};
+        cell.end[0][i] = Range{std::max(Real(0), xa - slack), xa + slack};
+        cell.end[1][i] = Range{std::max(Real(0), xb - slack), xb + slack};
+    }
 }
 
 /// Crossings s (ascending) of the chord. With @p firstOnly, stops at the first crossing whose
@@ -256,6 +323,19 @@ void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tM
                     RayCrossings& out) {
     const Vec3& o = ch.o;
     const Vec3& d = ch.d;
+    // Records a crossing; true when the search is over
+    auto report = [&](Real s) {
+        Real t = ch.tEnter + s;
+        if (!firstOnly) {
+            out.push_back(s);
+            return false;
+        }
+        if (t > tMin && t < tMax) {
+            out.push_back(s);
+            return true;
+        }
+        return false;
+    };
     // Split the chord at the symmetry planes
     Real cuts[8];
     int nc = 0;
@@ -277,6 +357,11 @@ void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tM
     auto F = [&](Real s) { return shape.value(o + s * d); };
     auto FD = [&](Real s, Real& f, Real& df) { shape.valueAndDerivative(o + s * d, d, f, df); };
 
+    // F >= 0 on the box's boundary. A negative F at the box entry (exit) is the rounding of
+    // the entry (exit) point into the solid: the ray crosses the surface there, within that
+    // rounding.
+    if (ch.startsOnBox && F(ch.sLo) < 0 && report(ch.sLo)) return;
+
     struct Item {
         Real a, b, fa, fb;
     };
@@ -284,7 +369,7 @@ void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tM
     // Work budget per chord: a ray that runs along a nearly flat part of the surface (F within
     // rounding of 0 over a long stretch) would otherwise split every cell down to minWidth.
     // Past the budget, cells are treated as narrow: sign changes are still refined
-    int budget = 4096;
+    int budget = kCellBudget;
     for (int k = 0; k + 1 < nc; ++k) {
         Real a0 = cuts[k], b0 = cuts[k + 1];
         if (!(b0 > a0)) continue;
@@ -292,20 +377,13 @@ void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tM
         Cell cell;
         Vec3 pm = o + (0.5 * a0 + 0.5 * b0) * d;
         for (int i = 0; i < 3; ++i) cell.sign[i] = pm[i] >= 0 ? 1 : -1;
+        Cell mid = cell;
         stack.clear();
         stack.push_back({a0, b0, F(a0), F(b0)});
         while (!stack.empty()) {
             Item it = stack.back();
             stack.pop_back();
-            // Ranges of |x|, |y|, |z| over the cell, widened by the rounding of o + s d
-            Vec3 pa = o + it.a * d, pb = o + it.b * d;
-            Real sm = std::max(std::fabs(it.a), std::fabs(it.b));
-            for (int i = 0; i < 3; ++i) {
-                Real slack = 2 * kMachineEpsilon * (std::fabs(o[i]) + sm * std::fabs(d[i]));
-                Real lo = (pa[i] * pb[i] <= 0) ? 0 : std::min(std::fabs(pa[i]), std::fabs(pb[i]));
-                Real hi = std::max(std::fabs(pa[i]), std::fabs(pb[i]));
-                cell.a[i] = Range{std::max(Real(0), lo - slack), hi + slack};
-            }
+            coordinateRanges(o, d, it.a, it.b, cell);
             Range fr = shape.valueRange(cell);
             if (fr.lo > 0 || fr.hi < 0) continue;  // no root in the cell
             bool inA = it.fa < 0, inB = it.fb < 0;
@@ -316,23 +394,29 @@ void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tM
             if (inA == inB && (monotone || narrow)) continue;
             if (inA != inB && (monotone || narrow)) {
                 // One root (or an unresolvable cluster): refine it
-                Real s = newtonBisection(it.a, it.b, it.fa, it.fb, FD);
-                Real t = ch.tEnter + s;
-                if (!firstOnly) {
-                    out.push_back(s);
-                } else if (t > tMin && t < tMax) {
-                    out.push_back(s);
-                    return;
-                }
+                if (report(newtonBisection(it.a, it.b, it.fa, it.fb, FD))) return;
                 continue;
             }
-            // Halve; the left half is processed first so crossings come out ascending
             Real m = 0.5 * (it.a + it.b);
+            if (inA == inB && std::isfinite(dr.lo) && std::isfinite(dr.hi)) {
+                // Mean-value form: F(s) in F(m) + dF/ds [a - m, b - m]. Its width shrinks
+                // like the cell's square near a critical point of F, where the end-point
+                // enclosure above only shrinks like the cell: it discards the neighbours of a
+                // near-tangency (a ray grazing a nearly flat part of the surface) that the
+                // derivative test keeps.
+                coordinateRanges(o, d, m, m, mid);
+                Range fm = shape.valueRange(mid);
+                Real h = std::max(m - it.a, it.b - m);
+                Real spread = std::max(-dr.lo, dr.hi) * h * (1 + 4 * kMachineEpsilon);
+                if (fm.lo - spread > 0 || fm.hi + spread < 0) continue;
+            }
+            // Halve; the left half is processed first so crossings come out ascending
             Real fm = F(m);
             stack.push_back({m, it.b, fm, it.fb});
             stack.push_back({it.a, m, it.fa, fm});
         }
     }
+    if (ch.endsOnBox && F(ch.sHi) < 0) report(ch.sHi);
 }
 
 template <typename Shape>

@@ -6,24 +6,34 @@
 /// Computer 12(8), 1996), with the functions of implicit.h (F < 0 inside).
 ///
 /// Method.
-/// 1. Clip the ray to the shape's bounding box and move the origin to the box entry.
+/// 1. Clip the ray to the shape's bounding box and move the origin to the box entry. F >= 0 on
+///    the box's boundary, so where F is negative at the computed entry (exit) point, that
+///    point was rounded into the solid: the ray crosses the surface there, within the
+///    rounding, and the entry (exit) is a crossing.
 /// 2. Split the chord at the symmetry planes x = 0, y = 0, z = 0 and, for the superellipsoid
 ///    and the supertoroid, x = y and x = -y (as POV-Ray does). On each piece every coordinate
 ///    keeps its sign, so |x|, |y|, |z| are linear and monotone along the ray, and every term of
 ///    F is a monotone function of them.
 /// 3. Bracket by adaptive subdivision with proven bounds instead of a fixed sampling density:
 ///    on a cell [a, b], the ranges of |x|, |y|, |z| come from the two end points, and
-///    monotonicity gives enclosures of F and of dF/dt. A cell is discarded when F's enclosure
-///    excludes 0, or when dF/dt's enclosure excludes 0 and F(a), F(b) have the same sign; a
-///    sign change on a cell where F is proven monotone is exactly one root. Otherwise the cell
-///    is halved. Near a tangency only the cell holding the critical point of F survives each
-///    level (the derivative test discards its neighbours): this is the local-extremum search,
-///    and it finds the interior of a ray that enters the solid between two samples however
-///    close they are. Cells stop splitting at width 16 u diag / |d| (diag the box diagonal):
-///    a ray that still cannot be decided passes within about that distance of a tangency,
-///    below the grazing margin 2^8 u (|o| + scale) of the tests. A budget of 4096 cells per
-///    chord bounds the work where F stays within rounding of 0 along a long stretch (a ray
-///    running along a nearly flat face); past it cells are treated as narrow.
+///    monotonicity gives enclosures of F and of dF/dt (for the superellipsoid and the
+///    supertoroid, dF/dt is written with the ratios |x| / N and |y| / N, N the superellipse
+///    norm of (x, y), whose ranges also come from the end points: the ratio |y| / |x| is
+///    monotone on a piece). A cell is discarded when F's enclosure excludes 0, when dF/dt's
+///    enclosure excludes 0 and F(a), F(b) have the same sign, or when the mean-value form
+///    F(m) + dF/dt [a - m, b - m] (m the midpoint) excludes 0; a sign change on a cell where F
+///    is proven monotone is exactly one root. Otherwise the cell is halved. The mean-value form
+///    is what keeps a near-tangency cheap: its width shrinks like the square of the cell near
+///    a critical point of F, so each level keeps only a few cells around the critical point,
+///    also where the ray grazes a nearly flat part of the surface and F changes slowly over a
+///    long stretch. This is the local-extremum search, and it finds the interior of a ray that
+///    enters the solid between two samples however close they are. Cells stop splitting at
+///    width 16 u diag / |d| (diag the box diagonal): a ray that still cannot be decided passes
+///    within about that distance of a tangency, below the grazing margin 2^8 u (|o| + scale)
+///    of the tests. A budget of 4096 cells per chord bounds the work where F stays within
+///    rounding of 0 along a long stretch (a ray running along a nearly flat face, within
+///    rounding of it); past it cells are treated as narrow. Rays that stay outside the
+///    grazing margin need far fewer cells (at most about 10^3 in the tests).
 /// 4. Refine each bracket with safeguarded Newton–bisection (newtonBisection) to float64
 ///    accuracy (until the bracket holds adjacent doubles or a Newton step vanishes).
 
