@@ -60,6 +60,18 @@ Real insidePiece(Real lo, Real hi) {
     return 0;
 }
 
+/// The parameters where |w + t dp|^2 < r2, with a = |dp|^2 > 0: false if none. The quarter
+/// discriminant (w.dp)^2 - a (|w|^2 - r2) is computed as a r2 - |w x dp|^2 (Lagrange's
+/// identity), which does not cancel when the ball is small against its distance |w|.
+bool ballInterval(const Vec3& w, const Vec3& dp, Real a, Real r2, Real& t0, Real& t1) {
+    Real disc = a * r2 - w.cross(dp).squaredNorm();
+    if (!(disc > 0)) return false;
+    Real mid = -w.dot(dp) / a, half = std::sqrt(disc) / a;
+    t0 = mid - half;
+    t1 = mid + half;
+    return true;
+}
+
 /// Least of |w + t dp|^2 over the finite interval [lo, hi].
 Real leastSquaredDistance(const Vec3& w, const Vec3& dp, Real lo, Real hi) {
     Real a = dp.squaredNorm();
@@ -107,12 +119,9 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
             t0 = lo;
             t1 = hi;
         } else {
-            Real hb = w.dot(dp);                               // half of b
-            Real disc = hb * hb - a * (w.squaredNorm() - r2);  // quarter discriminant
-            if (!(disc > 0)) return;
-            Real root = std::sqrt(disc);
-            t0 = std::max((-hb - root) / a, lo);
-            t1 = std::min((-hb + root) / a, hi);
+            if (!ballInterval(w, dp, a, r2, t0, t1)) return;
+            t0 = std::max(t0, lo);
+            t1 = std::min(t1, hi);
         }
         if (!(t0 < t1)) return;
         m_entries.push_back(Entry{t0, t1, gi, m, w, dp});
@@ -307,7 +316,7 @@ void RaySpans::nonConvexPolygonPieces(const PolygonSkeleton& poly, const Vec3& o
     const Vec3 oc = og - 0.5 * (bb.lo + bb.hi);
     const Real reach = (0.5 * (bb.hi - bb.lo).norm() + std::sqrt(r2)) * (1 + 1e-6);
     Real t0, t1;
-    if (solveQuadratic(a, 2 * oc.dot(dg), oc.squaredNorm() - reach * reach, t0, t1) < 2) return;
+    if (!ballInterval(oc, dg, a, reach * reach, t0, t1)) return;
     const Real lo = std::max(t0, tMin), hi = std::min(t1, tMax);
     if (!(lo < hi)) return;
     // The plane frame, relative to the first vertex

@@ -11,6 +11,7 @@ blobtree_add_test(raymarch
         test_ray_intervals.cpp
         test_instancing.cpp
         test_blob_intersector.cpp
+        test_blob_features.cpp
     DEPS blobtree::raymarch)
 # __float128 references use sqrtq and friends
 target_link_libraries(test_raymarch PRIVATE quadmath)
