@@ -233,9 +233,9 @@ ShapeStats checkTorus(const char* name, const std::vector<TorusCase>& cases, Qua
 }
 
 void runTorusTest(bool hard) {
-    // 1e5 rays (1.5e4 thin/spindle); the __float128 reference costs about 40 us a ray and is
-    // shared by the three solvers
-    const int n = hard ? 15000 : 100000;
+    // 1e5 rays; the __float128 reference costs about 40 us a ray and is shared by the three
+    // solvers
+    const int n = 100000;
     std::vector<TorusCase> cases = makeTorusCases(n, hard);
     int badRef = 0;
     for (const TorusCase& tc : cases) badRef += tc.refAll.badRoots;
