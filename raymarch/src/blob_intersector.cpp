@@ -66,7 +66,7 @@ bool keepsSign(const Real* c, int n, Real L, Real slack) {
         for (int i = 0; i <= k; ++i) {
             b += r * a[i];
             mag += std::fabs(r * a[i]);
-            r *= Real(k - i) / Real(n - i);
+            if (i < k) r *= Real(k - i) / Real(n - i);
         }
         if (!std::isfinite(b) || !std::isfinite(mag)) return false;
         Real err = g * mag + slack;
