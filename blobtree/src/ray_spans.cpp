@@ -63,10 +63,12 @@ Real insidePiece(Real lo, Real hi) {
 /// The parameters where |w + t dp|^2 < r2, with a = |dp|^2 > 0: false if none. The quarter
 /// discriminant (w.dp)^2 - a (|w|^2 - r2) is computed as a r2 - |w x dp|^2 (Lagrange's
 /// identity), which does not cancel when the ball is small against its distance |w|.
-bool ballInterval(const Vec3& w, const Vec3& dp, Real a, Real r2, Real& t0, Real& t1) {
-    Real disc = a * r2 - w.cross(dp).squaredNorm();
+inline bool ballInterval(const Vec3& w, const Vec3& dp, Real a, Real r2, Real& t0, Real& t1) {
+    const Real cx = w.y() * dp.z() - w.z() * dp.y(), cy = w.z() * dp.x() - w.x() * dp.z(),
+               cz = w.x() * dp.y() - w.y() * dp.x();
+    const Real disc = a * r2 - (cx * cx + cy * cy + cz * cz);
     if (!(disc > 0)) return false;
-    Real mid = -w.dot(dp) / a, half = std::sqrt(disc) / a;
+    const Real inv = 1 / a, mid = -w.dot(dp) * inv, half = std::sqrt(disc) * inv;
     t0 = mid - half;
     t1 = mid + half;
     return true;
