@@ -133,9 +133,16 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
     // a vertex) changes only where the ray crosses the plane through an edge along the
     // normal, or the planes normal to an edge at its ends (the Voronoi regions' walls).
     auto convexPolygonPieces = [&](const Vec3* v, int n, const Vec3& nrm, Real r2) {
-        // Up to 3 cuts per edge, in scratch that grows to the largest polygon and then stays
+        // Up to 3 cuts per edge and each edge's outward normal in its plane, in scratch that
+        // grows to the largest polygon and then stays
         if (m_cuts.size() < std::size_t(3 * n + 2)) m_cuts.resize(std::size_t(3 * n + 2));
+        if (m_edgeOut.size() < std::size_t(n)) m_edgeOut.resize(std::size_t(n));
         Real* cuts = m_cuts.data();
+        Vec3* outs = m_edgeOut.data();
+        // Outward is away from the centroid
+        Vec3 centroid = Vec3::Zero();
+        for (int i = 0; i < n; ++i) centroid += v[i];
+        centroid /= n;
         int nc = 0;
         cuts[nc++] = tMin;
         auto cut = [&](const Vec3& p, const Vec3& normal) {
@@ -148,29 +155,22 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
             const Vec3& p = v[i];
             const Vec3& q = v[(i + 1) % n];
             Vec3 e = q - p;
-            cut(p, e.cross(nrm));
+            outs[i] = e.cross(nrm);
+            if (outs[i].dot(centroid - p) > 0) outs[i] = -outs[i];
+            cut(p, outs[i]);
             cut(p, e);
             cut(q, e);
         }
         for (int i = 2; i < nc; ++i)  // insertion sort of the cuts
             for (int j = i; j > 1 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
         cuts[nc++] = tMax;
-        // Orientation of the edge planes: outward is away from the centroid
-        Vec3 centroid = Vec3::Zero();
-        for (int i = 0; i < n; ++i) centroid += v[i];
-        centroid /= n;
         for (int k = 0; k + 1 < nc; ++k) {
             Real lo = cuts[k], hi = cuts[k + 1];
             if (!(hi > lo)) continue;
             Vec3 x = og + insidePiece(lo, hi) * dg;
             // Face region: inside every edge's plane
             bool inside = true;
-            for (int i = 0; i < n && inside; ++i) {
-                Vec3 e = v[(i + 1) % n] - v[i];
-                Vec3 out = e.cross(nrm);
-                if (out.dot(centroid - v[i]) > 0) out = -out;
-                inside = (x - v[i]).dot(out) <= 0;
-            }
+            for (int i = 0; i < n && inside; ++i) inside = (x - v[i]).dot(outs[i]) <= 0;
             if (inside) {
                 Real h0 = nrm.dot(og - v[0]), hd = nrm.dot(dg);
                 addPiece(h0 * nrm, hd * nrm, lo, hi, r2);

@@ -218,6 +218,31 @@ std::vector<PolynomialSpan> checkSpans(RaySpans& spans, const ReferenceEvaluator
     return all;
 }
 
+/// A scene compiled for the spans, with its reference and the scale of its field.
+struct SpanScene {
+    FieldParams fp;
+    Program program;
+    ReferenceEvaluator ref;
+    RaySpans spans;
+    AABB box;
+    Real mag;
+    SpanScene(const Tree& t, Real iso, RandomTrees& r)
+        : fp(params(iso)), program(compile(t, fp)), ref(t, fp), spans(program), box(program.support()) {
+        REQUIRE(isPiecewisePolynomial(program));
+        REQUIRE(box.isFinite());
+        mag = fieldMagnitude(r, ref, box);
+    }
+    static FieldParams params(Real iso) {
+        FieldParams f;
+        f.iso = iso;
+        return f;
+    }
+    Vec3 randomPoint(RandomTrees& r) const {
+        return Vec3(r.uniform(box.lo.x(), box.hi.x()), r.uniform(box.lo.y(), box.hi.y()),
+                    r.uniform(box.lo.z(), box.hi.z()));
+    }
+};
+
 }  // namespace
 
 TEST_CASE("ray spans match the field and cover its support", "[tree][spans]") {
@@ -226,18 +251,12 @@ TEST_CASE("ray spans match the field and cover its support", "[tree][spans]") {
     for (std::uint64_t seed = 1; seed <= 30; ++seed) {
         RandomTrees r(seed * 7919);
         Tree t = exactScene(r);
-        FieldParams fp;
-        fp.iso = r.uniform(0.2, 0.8);
-        Program p = compile(t, fp);
-        REQUIRE(isPiecewisePolynomial(p));
-        ReferenceEvaluator ref(t, fp);
-        RaySpans spans(p);
-        AABB box = p.support();
-        REQUIRE(box.isFinite());
-        Real mag = fieldMagnitude(r, ref, box);
+        Real iso = r.uniform(0.2, 0.8);
+        SpanScene sc(t, iso, r);
+        RaySpans& spans = sc.spans;
+        const AABB& box = sc.box;
         for (int k = 0; k < 60; ++k) {
-            Vec3 target(r.uniform(box.lo.x(), box.hi.x()), r.uniform(box.lo.y(), box.hi.y()),
-                        r.uniform(box.lo.z(), box.hi.z()));
+            Vec3 target = sc.randomPoint(r);
             Vec3 dir = r.vec(1).normalized();
             if (k % 12 == 0) dir = Vec3::UnitY();  // parallel to box faces and BVH slabs
             Vec3 o = target - dir * (box.diagonal() + 1);
@@ -245,7 +264,7 @@ TEST_CASE("ray spans match the field and cover its support", "[tree][spans]") {
             Real tMin = r.integer(0, 3) == 0 ? r.uniform(0, 2) : 0;
             Real tMax = 4 * (box.diagonal() + 1);
             INFO("seed " << seed << " ray " << k);
-            std::vector<PolynomialSpan> all = checkSpans(spans, ref, fp, mag, r, o, d, tMin, tMax, 5, st);
+            std::vector<PolynomialSpan> all = checkSpans(spans, sc.ref, sc.fp, sc.mag, r, o, d, tMin, tMax, 5, st);
             // A caller that stops early sees the same first spans and opens no more nodes than
             // a full pass
             std::size_t fullNodes = spans.nodesOpened();
@@ -284,20 +303,13 @@ TEST_CASE("ray spans of non-convex and many-sided polygons", "[tree][spans]") {
         }
         Tree t = sum(prims);
         if (seed % 3 == 0) t = t.transformed(r.affine());
-        FieldParams fp;
-        fp.iso = r.uniform(0.2, 0.8);
-        Program p = compile(t, fp);
-        REQUIRE(isPiecewisePolynomial(p));
-        ReferenceEvaluator ref(t, fp);
-        RaySpans spans(p);
-        AABB box = p.support();
-        REQUIRE(box.isFinite());
-        Real mag = fieldMagnitude(r, ref, box);
+        Real iso = r.uniform(0.2, 0.8);
+        SpanScene sc(t, iso, r);
+        const AABB& box = sc.box;
         for (int k = 0; k < 50; ++k) {
             // A point on a polygon's plane between two vertices, a little off the plane
             // (untransformed scenes; transformed ones aim at random points of the box)
-            Vec3 target(r.uniform(box.lo.x(), box.hi.x()), r.uniform(box.lo.y(), box.hi.y()),
-                        r.uniform(box.lo.z(), box.hi.z()));
+            Vec3 target = sc.randomPoint(r);
             Vec3 dir = r.vec(1).normalized();
             if (seed % 3 != 0) {
                 const std::vector<Vec3>& vs = shapes[std::size_t(r.integer(0, n - 1))];
@@ -312,18 +324,13 @@ TEST_CASE("ray spans of non-convex and many-sided polygons", "[tree][spans]") {
             Vec3 d = dir * r.uniform(0.5, 2);
             Real tMax = 4 * (box.diagonal() + 1);
             INFO("seed " << seed << " ray " << k);
-            checkSpans(spans, ref, fp, mag, r, o, d, 0, tMax, 12, st);
+            checkSpans(sc.spans, sc.ref, sc.fp, sc.mag, r, o, d, 0, tMax, 12, st);
         }
     }
     INFO("worst span error " << st.worst << " of the field, " << st.worstOfBound << " of its bound");
     CHECK(st.rays == 40 * 50);
     CHECK(st.spans > 5000);
 }
-
-namespace {
-
-
-}  // namespace
 
 TEST_CASE("ray spans through a polygon's concave notch", "[tree][spans]") {
     // Rays just above the plane of an L (through its notch: the nearest edge passes from one

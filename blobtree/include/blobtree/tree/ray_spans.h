@@ -66,8 +66,6 @@ public:
     void begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax);
     /// The next span with at least one active primitive; false when the ray is done.
     bool next(PolynomialSpan& span);
-    /// Support pieces of the current ray found so far.
-    std::size_t crossings() const { return m_entries.size(); }
     /// BVH nodes of the current ray opened so far.
     std::size_t nodesOpened() const { return m_opened; }
 
@@ -130,6 +128,7 @@ private:
     Real m_t = 0;                         ///< start of the next span
     // Scratch for polygons, reused across rays (sized by the largest polygon met)
     std::vector<Real> m_cuts;                  ///< breakpoints along the ray
+    std::vector<Vec3> m_edgeOut;               ///< a convex polygon's outward edge normals
     std::vector<Real> m_edgeCuts;              ///< breakpoints of the edges' features
     std::vector<Vec2> m_polyPlane;             ///< vertices in the polygon's plane frame
     std::vector<PolygonEdge> m_polyEdges;      ///< edges that can reach the support
