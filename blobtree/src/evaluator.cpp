@@ -36,18 +36,71 @@ inline Vec3 toFrame(const Tape& t, std::uint32_t frame, const Vec3& p) {
 
 inline bool better(GroupOp op, Real v, Real acc) { return op == GroupOp::Max ? v > acc : v < acc; }
 
+/// The sum, max or min of a group's members at a point, with the gradient of the member that
+/// gives it. Members not visited (out of reach) count as 0 in a max or min.
+struct PointFold {
+    GroupOp op;
+    bool wantGradient;
+    Real acc = 0;
+    Vec3 ga = Vec3::Zero();
+    std::uint32_t visited = 0;
+    bool first = true;
+
+    void add(Real v, const Vec3& g) {
+        ++visited;
+        if (op == GroupOp::Sum) {
+            acc += v;
+            if (wantGradient) ga += g;
+        } else if (first || better(op, v, acc)) {
+            acc = v;
+            if (wantGradient) ga = g;
+            first = false;
+        }
+    }
+    /// The group's value, for @p members members, @p includeZero if a member outside the
+    /// group's list contributes 0.
+    void finish(std::size_t members, bool includeZero) {
+        if (op == GroupOp::Sum) return;
+        if (first || ((visited < members || includeZero) && better(op, 0, acc))) {
+            acc = 0;
+            ga.setZero();
+        }
+    }
+};
+
+/// The same over intervals: ranges of the members over a box.
+struct IntervalFold {
+    GroupOp op;
+    Interval acc = Interval(0);
+    std::uint32_t visited = 0;
+    bool first = true;
+
+    void add(const Interval& r) {
+        ++visited;
+        if (op == GroupOp::Sum) {
+            acc = acc + r;
+        } else {
+            acc = first ? r : (op == GroupOp::Max ? max(acc, r) : min(acc, r));
+            first = false;
+        }
+    }
+    Interval finish(std::size_t members, bool includeZero) const {
+        if (op == GroupOp::Sum) return acc;
+        if (first) return Interval(0);
+        if (visited < members || includeZero)
+            return op == GroupOp::Max ? max(acc, Interval(0)) : min(acc, Interval(0));
+        return acc;
+    }
+};
+
 Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* grad,
               EvalScratch& s, int depth);
 
 /// A primitive group at tape point p.
 Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
     Vec3 q = toFrame(t, g.frame, p);
-    Real acc = 0;
-    Vec3 ga = Vec3::Zero();
-    std::uint32_t visited = 0;
-    bool first = true;
+    PointFold fold{g.op, grad != nullptr};
     auto visit = [&](std::uint32_t m) {
-        ++visited;
         Vec3 c;
         Real u = g.distanceSquared(m, q, c) * g.invR2[m];
         Real v = 0;
@@ -57,31 +110,16 @@ Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
             v = g.strength[m] * g.kernels[g.kernel[m]].valueDerivativeSq(u, dK);
             if (grad && u > 0) gm = (g.strength[m] * dK * 2 * g.invR2[m]) * (q - c);
         }
-        if (g.op == GroupOp::Sum) {
-            acc += v;
-            if (grad) ga += gm;
-        } else if (first || better(g.op, v, acc)) {
-            acc = v;
-            ga = gm;
-            first = false;
-        }
+        fold.add(v, gm);
     };
     if (g.bvh.empty()) {
         for (std::uint32_t m = 0; m < g.size(); ++m) visit(m);
     } else {
         g.bvh.forEachContaining(q, visit);
     }
-    if (g.op != GroupOp::Sum) {
-        if (first) {
-            acc = 0;
-            ga.setZero();
-        } else if ((visited < g.size() || g.includeZero) && better(g.op, 0, acc)) {
-            acc = 0;
-            ga.setZero();
-        }
-    }
-    if (grad) *grad = g.frame == 0 ? ga : Vec3(t.frames[g.frame].gradientMap * ga);
-    return acc;
+    fold.finish(g.size(), g.includeZero);
+    if (grad) *grad = g.frame == 0 ? fold.ga : Vec3(t.frames[g.frame].gradientMap * fold.ga);
+    return fold.acc;
 }
 
 Real evalInstance(const ProgramData& d, const Instance& inst, const Vec3& p, Vec3* grad,
@@ -97,38 +135,22 @@ Real evalInstance(const ProgramData& d, const Instance& inst, const Vec3& p, Vec
 Real evalInstGroup(const ProgramData& d, const InstGroup& g, const Vec3& p, Vec3* grad,
                    EvalScratch& s, int depth) {
     const std::vector<Instance>& insts = *d.instances;
-    Real acc = 0;
-    Vec3 ga = Vec3::Zero();
-    std::uint32_t visited = 0;
-    bool first = true;
+    PointFold fold{g.op, grad != nullptr};
     auto visit = [&](std::uint32_t m) {
         const Instance& inst = insts[g.instances[m]];
         if (!inst.box.contains(p)) return;  // exactly 0 there
-        ++visited;
         Vec3 gm;
         Real v = evalInstance(d, inst, p, grad ? &gm : nullptr, s, depth);
-        if (g.op == GroupOp::Sum) {
-            acc += v;
-            if (grad) ga += gm;
-        } else if (first || better(g.op, v, acc)) {
-            acc = v;
-            if (grad) ga = gm;
-            first = false;
-        }
+        fold.add(v, gm);
     };
     if (g.bvh.empty()) {
         for (std::uint32_t m = 0; m < g.instances.size(); ++m) visit(m);
     } else {
         g.bvh.forEachContaining(p, visit);
     }
-    if (g.op != GroupOp::Sum) {
-        if (first || ((visited < g.instances.size() || g.includeZero) && better(g.op, 0, acc))) {
-            acc = 0;
-            ga.setZero();
-        }
-    }
-    if (grad) *grad = ga;
-    return acc;
+    fold.finish(g.instances.size(), g.includeZero);
+    if (grad) *grad = fold.ga;
+    return fold.acc;
 }
 
 Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* grad,
@@ -365,33 +387,19 @@ Interval memberRange(const PrimGroup& g, std::uint32_t m, const AABB& qbox, bool
 
 Interval boundPrims(const Tape& t, const PrimGroup& g, const AABB& box) {
     AABB qbox = g.frame == 0 ? box : box.transformed(t.frames[g.frame].localFromTape);
-    Interval acc(0);
-    bool first = true;
-    std::uint32_t visited = 0;
+    IntervalFold fold{g.op};
     auto visit = [&](std::uint32_t m) {
         if (!g.boxes[m].overlaps(qbox)) return;
         bool reaches;
         Interval r = memberRange(g, m, qbox, reaches);
-        if (!reaches) return;
-        ++visited;
-        if (g.op == GroupOp::Sum) {
-            acc = acc + r;
-        } else {
-            acc = first ? r : (g.op == GroupOp::Max ? max(acc, r) : min(acc, r));
-            first = false;
-        }
+        if (reaches) fold.add(r);
     };
     if (g.bvh.empty()) {
         for (std::uint32_t m = 0; m < g.size(); ++m) visit(m);
     } else {
         g.bvh.forEachOverlapping(qbox, visit);
     }
-    if (g.op != GroupOp::Sum) {
-        if (first) return Interval(0);
-        if (visited < g.size() || g.includeZero)
-            acc = g.op == GroupOp::Max ? max(acc, Interval(0)) : min(acc, Interval(0));
-    }
-    return acc;
+    return fold.finish(g.size(), g.includeZero);
 }
 
 Interval boundInstance(const ProgramData& d, const Instance& inst, const AABB& box,
@@ -403,32 +411,17 @@ Interval boundInstance(const ProgramData& d, const Instance& inst, const AABB& b
 Interval boundInstGroup(const ProgramData& d, const InstGroup& g, const AABB& box,
                         EvalScratch& s, int depth) {
     const std::vector<Instance>& insts = *d.instances;
-    Interval acc(0);
-    bool first = true;
-    std::uint32_t visited = 0;
+    IntervalFold fold{g.op};
     auto visit = [&](std::uint32_t m) {
         const Instance& inst = insts[g.instances[m]];
-        if (!inst.box.overlaps(box)) return;
-        ++visited;
-        Interval r = boundInstance(d, inst, box, s, depth);
-        if (g.op == GroupOp::Sum) {
-            acc = acc + r;
-        } else {
-            acc = first ? r : (g.op == GroupOp::Max ? max(acc, r) : min(acc, r));
-            first = false;
-        }
+        if (inst.box.overlaps(box)) fold.add(boundInstance(d, inst, box, s, depth));
     };
     if (g.bvh.empty()) {
         for (std::uint32_t m = 0; m < g.instances.size(); ++m) visit(m);
     } else {
         g.bvh.forEachOverlapping(box, visit);
     }
-    if (g.op != GroupOp::Sum) {
-        if (first) return Interval(0);
-        if (visited < g.instances.size() || g.includeZero)
-            acc = g.op == GroupOp::Max ? max(acc, Interval(0)) : min(acc, Interval(0));
-    }
-    return acc;
+    return fold.finish(g.instances.size(), g.includeZero);
 }
 
 Interval boundClause(const ProgramData& d, const Tape& t, const Clause& c, const Interval* iv,
