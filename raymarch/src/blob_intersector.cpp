@@ -27,6 +27,12 @@ inline Real hornerDerivative(const Real* c, int n, Real x, Real& d) {
     return v;
 }
 
+/// True if a function with values fa at a and fb at b > a has a root in (a, b] to report:
+/// a strict sign change, or a zero at b reached from non-zero.
+inline bool crossesIn(Real fa, Real fb) {
+    return fb == 0 ? fa != 0 : ((fa < 0) != (fb < 0) && fa != 0);
+}
+
 /// The root of a polynomial that is monotone on [lo, hi] with a sign change there:
 /// Newton steps kept inside the bracket, bisection when a step leaves it.
 Real monotoneRoot(const Real* c, int n, Real lo, Real flo, Real hi, Real fhi) {
@@ -103,8 +109,7 @@ int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool fi
         Real x1 = crit[i];
         if (!(x1 > x0)) continue;
         Real f1 = horner(c, n, x1);
-        // Roots in (x0, x1]: a strict sign change, or a zero at x1 reached from non-zero.
-        if (f1 == 0 ? f0 != 0 : (f0 < 0) != (f1 < 0) && f0 != 0) {
+        if (crossesIn(f0, f1)) {
             roots[count++] = f1 == 0 ? x1 : monotoneRoot(c, n, x0, f0, x1, f1);
             if (firstOnly) return count;
         }
@@ -194,7 +199,7 @@ bool BlobIntersector::traceExact(const Ray& ray, Real t0, Real t1, Mode mode,
     m_spans->begin(ray.o, ray.d, t0, t1);
     PolynomialSpan span;
     Real roots[PolynomialSpan::kMaxDegree];
-    const Real dn = ray.d.norm();
+    const Real want = m_options.tolerance * m_scale / ray.d.norm();
     bool found = false;
     while (m_spans->next(span)) {
         ++m_stats.spans;
@@ -214,7 +219,6 @@ bool BlobIntersector::traceExact(const Ray& ray, Real t0, Real t1, Mode mode,
             // slope. Polish on the field itself only where that exceeds the requested
             // tolerance, in a bracket that holds the field's crossing if the slope holds.
             Real rootError = fieldError / std::fabs(d);
-            Real want = m_options.tolerance * m_scale / dn;
             h.t = t;
             h.p = ray.at(t);
             if (!(rootError <= want)) {
@@ -252,6 +256,7 @@ bool BlobIntersector::bisect(Evaluator& eval, const Ray& ray, Real t0, Real f0, 
     const Real iso = m_program.params().iso;
     const Real dn = ray.d.norm();
     const Real featureMin = m_options.minFeature * m_scale;
+    const Real oMax = ray.o.cwiseAbs().maxCoeff(), dMax = ray.d.cwiseAbs().maxCoeff();
     std::vector<Segment> stack;
     stack.push_back({t0, t1, f0, f1});
     bool found = false;
@@ -262,8 +267,7 @@ bool BlobIntersector::bisect(Evaluator& eval, const Ray& ray, Real t0, Real f0, 
         // The segment's box, widened by the rounding of the points on it
         Vec3 pa = ray.at(s.a), pb = ray.at(s.b);
         AABB box(pa.cwiseMin(pb), pa.cwiseMax(pb));
-        Real slack = gamma(4) * (ray.o.cwiseAbs().maxCoeff() +
-                                 std::max(std::fabs(s.a), std::fabs(s.b)) * ray.d.cwiseAbs().maxCoeff());
+        Real slack = gamma(4) * (oMax + std::max(std::fabs(s.a), std::fabs(s.b)) * dMax);
         box = box.inflated(slack);
         if (len < specializeBelow && &eval == &m_eval) {
             // Hand the whole segment to a program specialised to its box
@@ -277,9 +281,8 @@ bool BlobIntersector::bisect(Evaluator& eval, const Ray& ray, Real t0, Real f0, 
         ++m_stats.bounds;
         Interval I = eval.bound(box);
         if (I.lo > iso || I.hi < iso) continue;  // no surface in this segment
-        bool signChange = s.fb == 0 ? s.fa != 0 : ((s.fa < 0) != (s.fb < 0) && s.fa != 0);
         if (len <= featureMin || s.b - s.a <= 4 * kMachineEpsilon * std::fabs(s.b)) {
-            if (!signChange) continue;  // a graze, or a feature below the resolution
+            if (!crossesIn(s.fa, s.fb)) continue;  // a graze, or a feature below the resolution
             BlobHit h;
             h.entering = s.fb > s.fa;
             if (s.fb == 0) {

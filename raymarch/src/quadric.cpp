@@ -7,11 +7,9 @@ namespace blobtree {
 
 namespace {
 
-/// F(p) and the sum of the magnitudes of its terms.
-Real quadricValue(const QuadricCoefficients& q, const Vec3& p, Real& mag) {
-    Real x = p.x(), y = p.y(), z = p.z();
-    Real terms[10] = {q[0] * x * x, q[1] * y * y, q[2] * z * z, q[3] * x * y, q[4] * x * z,
-                      q[5] * y * z, q[6] * x,     q[7] * y,     q[8] * z,     q[9]};
+/// The sum of the terms, and in @p mag the sum of their magnitudes.
+template <int N>
+Real sumTerms(const Real (&terms)[N], Real& mag) {
     Real sum = 0;
     mag = 0;
     for (Real t : terms) {
@@ -21,17 +19,19 @@ Real quadricValue(const QuadricCoefficients& q, const Vec3& p, Real& mag) {
     return sum;
 }
 
+/// F(p) and the sum of the magnitudes of its terms.
+Real quadricValue(const QuadricCoefficients& q, const Vec3& p, Real& mag) {
+    Real x = p.x(), y = p.y(), z = p.z();
+    Real terms[10] = {q[0] * x * x, q[1] * y * y, q[2] * z * z, q[3] * x * y, q[4] * x * z,
+                      q[5] * y * z, q[6] * x,     q[7] * y,     q[8] * z,     q[9]};
+    return sumTerms(terms, mag);
+}
+
 /// d^T Q d (the t^2 coefficient) and its term magnitude.
 Real quadricA(const QuadricCoefficients& q, const Vec3& d, Real& mag) {
     Real terms[6] = {q[0] * d.x() * d.x(), q[1] * d.y() * d.y(), q[2] * d.z() * d.z(),
                      q[3] * d.x() * d.y(), q[4] * d.x() * d.z(), q[5] * d.y() * d.z()};
-    Real sum = 0;
-    mag = 0;
-    for (Real t : terms) {
-        sum += t;
-        mag += std::fabs(t);
-    }
-    return sum;
+    return sumTerms(terms, mag);
 }
 
 /// The t coefficient at origin o: grad F(o) . d.
@@ -48,13 +48,7 @@ Real quadricB(const QuadricCoefficients& q, const Vec3& o, const Vec3& d, Real& 
                       q[6] * d.x(),
                       q[7] * d.y(),
                       q[8] * d.z()};
-    Real sum = 0;
-    mag = 0;
-    for (Real t : terms) {
-        sum += t;
-        mag += std::fabs(t);
-    }
-    return sum;
+    return sumTerms(terms, mag);
 }
 
 /// First-order bound on the error of a root s of a s^2 + b s + c from the coefficients'
@@ -67,17 +61,7 @@ Real quadraticRootError(const RayQuadratic& rq, Real s) {
 
 /// Roots s of the shifted quadratic, ascending. @return count (0, 1 or 2).
 int shiftedRoots(const RayQuadratic& rq, Real s[2]) {
-    if (rq.a == 0) {
-        if (rq.b == 0) return 0;
-        s[0] = -rq.c / rq.b;
-        return 1;
-    }
-    Real s0 = 0, s1 = 0;
-    int n = solveQuadratic(rq.a, rq.b, rq.c, s0, s1);
-    if (n == 0) return 0;
-    s[0] = s0;
-    s[1] = s1;
-    return n == 1 ? 1 : 2;
+    return solveQuadratic(rq.a, rq.b, rq.c, s[0], s[1]);
 }
 
 }  // namespace
@@ -123,8 +107,8 @@ int quadricCrossings(const Ray& ray, const QuadricCoefficients& q, Real t[2]) {
     RayQuadratic rq = rayQuadratic(ray, q);
     Real s[2];
     int n = shiftedRoots(rq, s);
+    // Ascending: adding tShift (rounded monotonically) keeps the order of s
     for (int i = 0; i < n; ++i) t[i] = rq.tShift + s[i];
-    if (n == 2 && t[0] > t[1]) std::swap(t[0], t[1]);
     return n;
 }
 

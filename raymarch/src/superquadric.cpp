@@ -84,6 +84,20 @@ inline void normRatios(const Cell& c, Real p, Range& rx, Range& ry) {
     ry = Range{ry.lo * (1 - w), std::min(Real(1), ry.hi * (1 + w))};
 }
 
+/// Range of |x|^p + |y|^p over a cell.
+inline Range planarPowerSum(const Cell& c, Real p) {
+    return add(powRange(c.a[0], p), powRange(c.a[1], p));
+}
+
+/// Ranges of (|x| / N)^(p-1) sx dx and (|y| / N)^(p-1) sy dy over a cell: the terms of the
+/// derivative of N along d (N as in normRatios; sx, sy the signs of x, y on the cell's piece).
+inline void normDerivativeTerms(const Cell& c, Real p, const Vec3& d, Range& gx, Range& gy) {
+    Range rx, ry;
+    normRatios(c, p, rx, ry);
+    gx = scale(powRange(rx, p - 1), c.sign[0] * d.x());
+    gy = scale(powRange(ry, p - 1), c.sign[1] * d.y());
+}
+
 // ---------------------------------------------------------------------------------------
 // The three shapes: value, value and derivative along d, and enclosures.
 
@@ -115,19 +129,16 @@ struct SuperellipsoidF {
             beta * std::pow(u + v, beta - 1) * duv + a1 * std::pow(az, a1 - 1) * sgn(p.z()) * d.z();
     }
     Range valueRange(const Cell& c) const {
-        Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
-        Range h = powRange(uv, beta), w = powRange(c.a[2], a1);
+        Range h = powRange(planarPowerSum(c, a2), beta), w = powRange(c.a[2], a1);
         Range f{h.lo + w.lo - 1, h.hi + w.hi - 1};
         return widen(f, h.hi + w.hi + 1);
     }
     /// dF/ds = a1 N^(a1-1) ((|x|/N)^(a2-1) sx dx + (|y|/N)^(a2-1) sy dy) + a1 |z|^(a1-1) sz dz
     /// with N = (|x|^a2 + |y|^a2)^(1/a2) (so that h = N^a1), s the signs on the piece.
     Range derivativeRange(const Cell& c, const Vec3& d) const {
-        Range rx, ry;
-        normRatios(c, a2, rx, ry);
-        Range gx = scale(powRange(rx, a2 - 1), c.sign[0] * d.x());
-        Range gy = scale(powRange(ry, a2 - 1), c.sign[1] * d.y());
-        Range n = powRange(add(powRange(c.a[0], a2), powRange(c.a[1], a2)), 1 / a2);
+        Range gx, gy;
+        normDerivativeTerms(c, a2, d, gx, gy);
+        Range n = powRange(planarPowerSum(c, a2), 1 / a2);
         Range f = scale(powRange(n, a1 - 1), a1);
         Range dh = mul(f, add(gx, gy));
         Range dw = scale(powRange(c.a[2], a1 - 1), a1 * c.sign[2] * d.z());
@@ -181,10 +192,14 @@ struct SupertoroidF {
             q = {major - s.hi, major - s.lo};
         return scale(q, 1 / minor);
     }
+    /// Range of s = (|x|^a2 + |y|^a2)^(1/a2) over a cell, widened for rounding, clamped to s >= 0.
+    Range planarRadius(const Cell& c) const {
+        Range s = widen(powRange(planarPowerSum(c, a2), 1 / a2), major + minor);
+        s.lo = std::max(Real(0), s.lo);
+        return s;
+    }
     Range valueRange(const Cell& c) const {
-        Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
-        Range s = widen(powRange(uv, 1 / a2), major + minor);
-        Range q = powRange(radialRange(Range{std::max(Real(0), s.lo), s.hi}), a1);
+        Range q = powRange(radialRange(planarRadius(c)), a1);
         Range w = powRange(scale(c.a[2], 1 / minor), a1);
         Range f{q.lo + w.lo - 1, q.hi + w.hi - 1};
         return widen(f, q.hi + w.hi + 1);
@@ -192,14 +207,10 @@ struct SupertoroidF {
     /// dF/ds = a1 / r ((|s - R| / r)^(a1-1) sign(s - R) ds + (|z| / r)^(a1-1) sz dz) with
     /// ds = (|x|/s)^(a2-1) sx dx + (|y|/s)^(a2-1) sy dy (s the signs on the piece).
     Range derivativeRange(const Cell& c, const Vec3& d) const {
-        Range rx, ry;
-        normRatios(c, a2, rx, ry);
-        Range gx = scale(powRange(rx, a2 - 1), c.sign[0] * d.x());
-        Range gy = scale(powRange(ry, a2 - 1), c.sign[1] * d.y());
+        Range gx, gy;
+        normDerivativeTerms(c, a2, d, gx, gy);
         Range ds = widen(add(gx, gy), magnitude(gx) + magnitude(gy));
-        Range uv = add(powRange(c.a[0], a2), powRange(c.a[1], a2));
-        Range s = widen(powRange(uv, 1 / a2), major + minor);
-        s.lo = std::max(Real(0), s.lo);
+        Range s = planarRadius(c);
         Range sign = (s.lo <= major && major <= s.hi)
                          ? Range{-1, 1}
                          : (s.lo > major ? Range{1, 1} : Range{-1, -1});

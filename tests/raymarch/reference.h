@@ -191,6 +191,16 @@ inline std::vector<Q> refRootsQ(const QPoly& cIn, Q lo, Q hi) {
     return roots;
 }
 
+/// The first root above 0 in @p roots, stored in @p t (left alone if there is none).
+inline bool firstPositive(const std::vector<Q>& roots, Q& t) {
+    for (Q r : roots)
+        if (r > 0) {
+            t = r;
+            return true;
+        }
+    return false;
+}
+
 /// Cauchy's bound in __float128.
 inline Q cauchyBoundQ(const QPoly& c) {
     int n = degreeQ(c);

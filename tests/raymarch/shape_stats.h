@@ -4,6 +4,7 @@
 /// the grazing margin, and errors in units of u (|o| + scale) (distance) or
 /// u (|o| + scale) / |cos theta| (t error, theta the angle between ray and normal).
 
+#include <catch2/catch.hpp>
 #include <cstdio>
 #include <sstream>
 #include <string>
@@ -31,6 +32,19 @@ struct ShapeStats {
 /// Grazing margin of the tests: 2^8 u (|o| + scale) (reliability.md section 4).
 inline double grazingMargin(double originNorm, double scale) {
     return 256 * kMachineEpsilon * (originNorm + scale);
+}
+
+/// Prints @p st and checks the random-ray criteria: no missed, false or non-finite hits,
+/// t and distance errors within 2^8 of their units, and more than @p minRefHits reference hits.
+inline void checkShapeStats(const ShapeStats& st, int minRefHits) {
+    st.print();
+    INFO(st.name << ": " << st.firstFailure);
+    CHECK(st.missed == 0);
+    CHECK(st.falseHits == 0);
+    CHECK(st.nonFinite == 0);
+    CHECK(st.maxTError <= 256);
+    CHECK(st.maxDistError <= 256);
+    CHECK(st.refHits > minRefHits);
 }
 
 }  // namespace blobtree::test

@@ -123,14 +123,8 @@ ShapeStats runPoly(const char* name, const std::vector<PolyCase>& cases,
             ++st.grazing;
             continue;
         }
-        bool refHit = false;
         Q tRef = 0;
-        for (Q t : ref.roots)
-            if (t > 0) {
-                refHit = true;
-                tRef = t;
-                break;
-            }
+        bool refHit = firstPositive(ref.roots, tRef);
         st.refHits += refHit;
         std::ostringstream desc;
         desc.precision(17);
@@ -208,14 +202,7 @@ TEST_CASE("Polynomial surfaces: Laguerre and Sturm against a __float128 referenc
             std::string name =
                 std::string(sh.name) + (m == PolynomialRootMethod::Sturm ? " Sturm" : " Laguerre");
             ShapeStats st = runPoly(name.c_str(), cases, sh.terms, sh.scale, m);
-            st.print();
-            INFO(name << ": " << st.firstFailure);
-            CHECK(st.missed == 0);
-            CHECK(st.falseHits == 0);
-            CHECK(st.nonFinite == 0);
-            CHECK(st.maxTError <= 256);
-            CHECK(st.maxDistError <= 256);
-            CHECK(st.refHits > n / 20);
+            checkShapeStats(st, n / 20);
         }
     }
 }

@@ -259,16 +259,7 @@ TEST_CASE("Quadrics agree with a __float128 reference on random rays", "[raymarc
                                },
                                n),
                            runQuadric("general quadric", 3, general, n)};
-    for (ShapeStats& st : stats) {
-        st.print();
-        INFO(st.name << ": " << st.firstFailure);
-        CHECK(st.missed == 0);
-        CHECK(st.falseHits == 0);
-        CHECK(st.nonFinite == 0);
-        CHECK(st.maxTError <= 256);
-        CHECK(st.maxDistError <= 256);
-        CHECK(st.refHits > n / 10);
-    }
+    for (const ShapeStats& st : stats) checkShapeStats(st, n / 10);
 }
 
 TEST_CASE("Quadrics: axis-parallel rays and the linear case", "[raymarch][quadric]") {

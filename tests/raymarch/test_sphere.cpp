@@ -140,15 +140,8 @@ TEST_CASE("Sphere tests agree with a __float128 reference on random rays", "[ray
     for (int method = 0; method < 2; ++method) {
         ShapeStats st = method == 0 ? runSphere("sphere algebraic", intersectSphereAlgebraic, n)
                                     : runSphere("sphere geometric", intersectSphereGeometric, n);
-        st.print();
-        INFO(st.name << ": " << st.firstFailure);
-        CHECK(st.missed == 0);
-        CHECK(st.falseHits == 0);
-        CHECK(st.nonFinite == 0);
         // |t - tRef| |d| <= 2^8 u (|o| + scale) / |cos theta|; point within 2^8 u (|o| + scale)
-        CHECK(st.maxTError <= 256);
-        CHECK(st.maxDistError <= 256);
-        CHECK(st.refHits > n / 5);
+        checkShapeStats(st, n / 5);
     }
 }
 

@@ -408,6 +408,17 @@ SqReference sqReference(const Ray& ray, const RefShape& sh, double tLo, double r
         return f;
     };
     auto mid = [](const IL& f) { return 0.5L * (f.lo + f.hi); };
+    // Records the root of a cell with a sign change; true once the reference is complete, at
+    // the ray's first exit from the shape (after an entry only the exit's existence matters,
+    // and the cell's midpoint stands for it)
+    auto addRoot = [&](const Cell& c) {
+        if (c.fa < 0 && !ref.roots.empty()) {
+            ref.roots.push_back(0.5L * (c.a + c.b));
+            return true;
+        }
+        ref.roots.push_back(refine(c.a, c.b, c.fa, c.fb));
+        return c.fa < 0;
+    };
     LD fB = mid(sample(cuts[0]));
     for (std::size_t k = 0; k + 1 < cuts.size(); ++k) {
         LD A = cuts[k], B = cuts[k + 1];
@@ -446,13 +457,7 @@ SqReference sqReference(const Ray& ray, const RefShape& sh, double tLo, double r
             if (same && mono) continue;  // no root
             if (!same && mono) {
                 // Exactly one root (the signs at the ends are known, or the ray is grazing)
-                if (c.fa < 0 && !ref.roots.empty()) {
-                    // The end of the first inside interval: only its existence matters
-                    ref.roots.push_back(0.5L * (c.a + c.b));
-                    return ref;
-                }
-                ref.roots.push_back(refine(c.a, c.b, c.fa, c.fb));
-                if (c.fa < 0) return ref;
+                if (addRoot(c)) return ref;
                 continue;
             }
             LD m = 0.5L * (c.a + c.b);
@@ -474,12 +479,7 @@ SqReference sqReference(const Ray& ray, const RefShape& sh, double tLo, double r
                 // Unresolved at 10^-3 rho: the ray is that close to the surface here
                 ref.margin = std::min({ref.margin, dist(c.a), dist(m), dist(c.b)});
                 if (same) continue;
-                if (c.fa < 0 && !ref.roots.empty()) {
-                    ref.roots.push_back(0.5L * (c.a + c.b));
-                    return ref;
-                }
-                ref.roots.push_back(refine(c.a, c.b, c.fa, c.fb));
-                if (c.fa < 0) return ref;
+                if (addRoot(c)) return ref;
                 continue;
             }
             if (!haveFm) fm = sample(m);
@@ -579,17 +579,6 @@ ShapeStats runSq(const char* name, int seed, int nRays, Make&& make, Test&& test
     return st;
 }
 
-void report(ShapeStats& st, int n) {
-    st.print();
-    INFO(st.name << ": " << st.firstFailure);
-    CHECK(st.missed == 0);
-    CHECK(st.falseHits == 0);
-    CHECK(st.nonFinite == 0);
-    CHECK(st.maxTError <= 256);
-    CHECK(st.maxDistError <= 256);
-    CHECK(st.refHits > n / 10);
-}
-
 }  // namespace
 
 TEST_CASE("Superellipsoid against a long double interval reference", "[raymarch][superquadric]") {
@@ -605,7 +594,7 @@ TEST_CASE("Superellipsoid against a long double interval reference", "[raymarch]
         [](const Ray& r, const std::vector<double>& p, ShapeHit& h) {
             return intersectSuperellipsoid(r, p[0], p[1], 0, kInfinity, h);
         });
-    report(st, n);
+    checkShapeStats(st, n / 10);
 }
 
 TEST_CASE("Supertoroid against a long double interval reference", "[raymarch][superquadric]") {
@@ -622,7 +611,7 @@ TEST_CASE("Supertoroid against a long double interval reference", "[raymarch][su
         [](const Ray& r, const std::vector<double>& p, ShapeHit& h) {
             return intersectSupertoroid(r, p[0], p[1], p[2], p[3], 0, kInfinity, h);
         });
-    report(st, n);
+    checkShapeStats(st, n / 10);
 }
 
 TEST_CASE("Ratioquadric against a long double interval reference", "[raymarch][superquadric]") {
@@ -638,5 +627,5 @@ TEST_CASE("Ratioquadric against a long double interval reference", "[raymarch][s
         [](const Ray& r, const std::vector<double>& p, ShapeHit& h) {
             return intersectRatioquadric(r, Vec3(p[0], p[1], p[2]), 0, kInfinity, h);
         });
-    report(st, n);
+    checkShapeStats(st, n / 10);
 }

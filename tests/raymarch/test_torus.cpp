@@ -183,14 +183,8 @@ ShapeStats checkTorus(const char* name, const std::vector<TorusCase>& cases, Qua
             ++st.grazing;
             continue;
         }
-        bool refHit = false;
         Q tRef = 0;
-        for (Q t : tc.ref.roots)
-            if (t > 0) {
-                refHit = true;
-                tRef = t;
-                break;
-            }
+        bool refHit = firstPositive(tc.ref.roots, tRef);
         st.refHits += refHit;
         std::ostringstream desc;
         desc.precision(17);

@@ -238,16 +238,7 @@ TEST_CASE("Triangle tests agree with a __float128 reference on random rays",
             return intersectTriangleWatertight(r, a, b, c, 0, kInfinity, h);
         },
         n);
-    for (ShapeStats* st : {&mt, &bad, &wt}) {
-        st->print();
-        INFO(st->name << ": " << st->firstFailure);
-        CHECK(st->missed == 0);
-        CHECK(st->falseHits == 0);
-        CHECK(st->nonFinite == 0);
-        CHECK(st->maxTError <= 256);
-        CHECK(st->maxDistError <= 256);
-        CHECK(st->refHits > n / 10);
-    }
+    for (const ShapeStats* st : {&mt, &bad, &wt}) checkShapeStats(*st, n / 10);
 }
 
 TEST_CASE("Watertight triangle test: no ray through closed meshes at edges and vertices",
