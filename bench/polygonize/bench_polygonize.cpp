@@ -264,50 +264,30 @@ int main(int argc, char** argv) {
                 refPoints.size());
 
     std::vector<Row> rows;
+    // A row: the best of r runs of make on all threads and on one, then its mesh's errors
+    auto addRow = [&](const char* method, Real h, int r, const std::function<IndexedMesh()>& make) {
+        Row row;
+        row.method = method;
+        row.h = h;
+        IndexedMesh mesh;
+        row.seconds = timeIt(r, 0, [&] { mesh = make(); });
+        row.secondsOneThread = timeIt(r, 1, [&] { mesh = make(); });
+        measure(p, mesh, refBvh, refPoints, row);
+        rows.push_back(row);
+    };
     for (Real h : hs) {
         // Ours
-        {
-            Row row;
-            row.method = "marching cubes (ours)";
-            row.h = h;
-            MarchingCubesOptions o;
-            o.grid.voxelSize = h;
-            IndexedMesh mesh;
-            row.seconds = timeIt(reps, 0, [&] { mesh = marchingCubes(p, o); });
-            row.secondsOneThread = timeIt(reps, 1, [&] { mesh = marchingCubes(p, o); });
-            measure(p, mesh, refBvh, refPoints, row);
-            rows.push_back(row);
-        }
+        MarchingCubesOptions o;
+        o.grid.voxelSize = h;
+        addRow("marching cubes (ours)", h, reps, [&] { return marchingCubes(p, o); });
         // OpenVDB's volumeToMesh on the sparse grid
-        {
-            Row row;
-            row.method = "sparse sample + volumeToMesh";
-            row.h = h;
-            SampleOptions so;
-            so.grid.voxelSize = h;
-            so.bandWidth = 1;
-            IndexedMesh mesh;
-            auto run = [&] {
-                SampledGrid g = sample(p, so);
-                mesh = vdbVolumeToMesh(g);
-            };
-            row.seconds = timeIt(reps, 0, run);
-            row.secondsOneThread = timeIt(reps, 1, run);
-            measure(p, mesh, refBvh, refPoints, row);
-            rows.push_back(row);
-        }
+        SampleOptions so;
+        so.grid.voxelSize = h;
+        so.bandWidth = 1;
+        addRow("sparse sample + volumeToMesh", h, reps, [&] { return vdbVolumeToMesh(sample(p, so)); });
         // Baseline: dense sampling + volumeToMesh
-        {
-            Row row;
-            row.method = "dense sample + volumeToMesh (baseline)";
-            row.h = h;
-            IndexedMesh mesh;
-            int r = h < 0.03 ? 1 : reps;
-            row.seconds = timeIt(r, 0, [&] { mesh = denseVolumeToMesh(p, h); });
-            row.secondsOneThread = timeIt(r, 1, [&] { mesh = denseVolumeToMesh(p, h); });
-            measure(p, mesh, refBvh, refPoints, row);
-            rows.push_back(row);
-        }
+        addRow("dense sample + volumeToMesh (baseline)", h, h < 0.03 ? 1 : reps,
+               [&] { return denseVolumeToMesh(p, h); });
     }
 
     // Blender 3.4's metaballs on the same balls, timed around to_mesh() inside Blender

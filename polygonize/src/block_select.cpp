@@ -137,7 +137,6 @@ BlockSelection selectBlocks(const Program& program, const GridSetup& grid,
                 for (std::int32_t z = region.lo.z(); z <= region.hi.z(); ++z)
                     sel.blocks.emplace_back(x, y, z);
         stage.finish();
-        stage.throwIfCancelled();
         return sel;
     }
 
@@ -204,9 +203,7 @@ BlockSelection selectBlocks(const Program& program, const GridSetup& grid,
     descend(region.lo, size);
 
     if (overflow.load()) throw limitError(count.load());
-    stage.throwIfCancelled();
     stage.finish();
-    stage.throwIfCancelled();
 
     for (auto& v : selected) sel.blocks.insert(sel.blocks.end(), v.begin(), v.end());
     for (auto& v : interior) sel.interior.insert(sel.interior.end(), v.begin(), v.end());

@@ -533,9 +533,7 @@ IndexedMesh marchingCubes(const Program& program, const MarchingCubesOptions& op
                 b.evaluations += e.evaluations();
                 stage.add(1);
             });
-            stage.throwIfCancelled();
             stage.finish();
-            stage.throwIfCancelled();
         }
 
         // Neighbours: selected blocks, or the sign of a skipped block (one evaluation at its
@@ -632,9 +630,7 @@ IndexedMesh marchingCubes(const Program& program, const MarchingCubesOptions& op
                 b.evaluations += e.evaluations();
                 stage.add(1);
             });
-            stage.throwIfCancelled();
             stage.finish();
-            stage.throwIfCancelled();
         }
 
         // Global numbering of the edge vertices
@@ -827,9 +823,7 @@ IndexedMesh marchingCubes(const Program& program, const MarchingCubesOptions& op
                 if (local) b.evaluations += local->evaluations();
                 stage.add(1);
             });
-            stage.throwIfCancelled();
             stage.finish();
-            stage.throwIfCancelled();
         }
 
         // Final numbering: edge vertices, then centre vertices by block, then orphans by key

@@ -43,13 +43,12 @@ public:
         if (percent >= 100) return;  // finish() reports the end
         if (!m_cb(m_stage, double(done) / double(m_total))) m_cancelled.store(true);
     }
+    /// Reports the end of the stage (unless cancelled); throws CancelledError once cancelled.
     void finish() {
         if (m_cb && !m_cancelled.load() && !m_cb(m_stage, 1.0)) m_cancelled.store(true);
-    }
-    bool cancelled() const { return m_cancelled.load(); }
-    void throwIfCancelled() const {
         if (cancelled()) throw CancelledError();
     }
+    bool cancelled() const { return m_cancelled.load(); }
 
 private:
     const ProgressCallback& m_cb;

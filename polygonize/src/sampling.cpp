@@ -120,9 +120,7 @@ SampledGrid sample(const Program& program, const SampleOptions& options,
             }
             stage.add(1);
         });
-        stage.throwIfCancelled();
         stage.finish();
-        stage.throwIfCancelled();
 
         // Placeholders beyond every sample, strictly on their side of iso (as floats)
         Real delta = 0;

@@ -291,9 +291,7 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
                 if ((b - a).cross(c - a).dot(grad) > 0) ++l.flipped;
                 stage.add(1);
             });
-            stage.throwIfCancelled();
             stage.finish();
-            stage.throwIfCancelled();
         }
         DistanceAccumulator vAcc, cAcc;
         long double sumAngle = 0;
@@ -374,9 +372,7 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
             }
             stage.add(1);
         });
-        stage.throwIfCancelled();
         stage.finish();
-        stage.throwIfCancelled();
         long double sumDist = 0;
         for (const RayLocal& l : rayLocals) {
             rep.raysAgree += l.agree;

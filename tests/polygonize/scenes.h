@@ -9,6 +9,8 @@
 #include <blobtree/tree/tree.h>
 
 #include <cmath>
+#include <filesystem>
+#include <string>
 
 namespace blobtree::testing {
 
@@ -31,8 +33,11 @@ struct Scene {
     }
 };
 
+/// Default centre of sphereScene, off the grid origin.
+inline const Vec3 kSphereCentre(0.013, -0.021, 0.007);
+
 /// A point blob: a sphere of radius r.
-inline Scene sphereScene(const Vec3& c = Vec3(0.013, -0.021, 0.007), Real R = 1, int k = 2) {
+inline Scene sphereScene(const Vec3& c = kSphereCentre, Real R = 1, int k = 2) {
     Scene s;
     s.tree = point(c, R, 1, KernelSpec::poly(k));
     Real r = isoDistance(R, 1, k);
@@ -89,6 +94,13 @@ inline Scene gridCubeScene(int m, Real h) {
     s.euler = 2;
     s.feature = half;
     return s;
+}
+
+/// A path in the tests' scratch directory, which is created if missing.
+inline std::string tempPath(const std::string& name) {
+    auto dir = std::filesystem::temp_directory_path() / "blobtree_test_polygonize";
+    std::filesystem::create_directories(dir);
+    return (dir / name).string();
 }
 
 }  // namespace blobtree::testing

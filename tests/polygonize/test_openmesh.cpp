@@ -14,16 +14,6 @@
 using namespace blobtree;
 using namespace blobtree::testing;
 
-namespace {
-
-std::string tempPath(const std::string& name) {
-    auto dir = std::filesystem::temp_directory_path() / "blobtree_test_polygonize";
-    std::filesystem::create_directories(dir);
-    return (dir / name).string();
-}
-
-}  // namespace
-
 TEST_CASE("openmesh: meshes of the scenes are accepted face by face", "[openmesh]") {
     for (const Scene& s : {sphereScene(), torusScene(), boxScene(), drilledBoxScene()}) {
         Program p = s.compile();

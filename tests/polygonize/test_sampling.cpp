@@ -13,7 +13,7 @@ using namespace blobtree;
 using namespace blobtree::testing;
 
 TEST_CASE("sampling covers the narrow band and classifies the rest", "[sample]") {
-    const Vec3 c(0.013, -0.021, 0.007);
+    const Vec3 c = kSphereCentre;
     Scene s = sphereScene(c);
     const Real r = s.feature;
     Program p = s.compile();

@@ -18,12 +18,6 @@ using namespace blobtree::testing;
 
 namespace {
 
-std::string tempPath(const std::string& name) {
-    auto dir = std::filesystem::temp_directory_path() / "blobtree_test_polygonize";
-    std::filesystem::create_directories(dir);
-    return (dir / name).string();
-}
-
 std::set<std::tuple<int, int, int>> interiorBlocks(const SampledGrid& g) {
     std::set<std::tuple<int, int, int>> s;
     for (const BlockBox& b : g.interior)

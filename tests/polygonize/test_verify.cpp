@@ -84,7 +84,7 @@ TEST_CASE("verifyMesh reports defects of a good mesh made bad", "[verify]") {
 
     SECTION("vertices pushed off the surface by 1%") {
         IndexedMesh m = mesh;
-        const Vec3 c(0.013, -0.021, 0.007);
+        const Vec3& c = kSphereCentre;
         for (Vec3& v : m.points) v = c + 1.01 * (v - c);
         VerifyReport r = verifyMesh(p, m, vo);
         CHECK(r.vertexDistance.max == Approx(0.01 * s.feature).epsilon(1e-6));
