@@ -204,4 +204,15 @@ void appendReal17(std::string& out, double v) {
     out.append(buf, static_cast<std::size_t>(n));
 }
 
+void appendReal17Columns(std::string& out, const Vec3& v) {
+    for (int k = 0; k < 3; ++k) {
+        out += ',';
+        appendReal17(out, v[k]);
+    }
+}
+
+void addSceneArgument(CLI::App& sub, std::string& scene) {
+    sub.add_option("scene", scene, "Scene file (JSON); - reads standard input")->required();
+}
+
 }  // namespace blobtree::cli

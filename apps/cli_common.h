@@ -89,4 +89,10 @@ class OutputFile {
 /// Appends @p v with 17 significant digits ("%.17g"), which reads back to the same double.
 void appendReal17(std::string& out, double v);
 
+/// Appends the three components of @p v as CSV columns, each preceded by a comma.
+void appendReal17Columns(std::string& out, const Vec3& v);
+
+/// Adds the required positional SCENE argument (a JSON file, "-" for standard input).
+void addSceneArgument(CLI::App& sub, std::string& scene);
+
 }  // namespace blobtree::cli

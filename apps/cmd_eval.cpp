@@ -53,10 +53,7 @@ int runEval(const EvalOptions& opt) {
         }
         for (std::size_t i = 0; i < n; ++i) {
             appendReal17(buffer, values[i]);
-            for (int k = 0; k < 3; ++k) {
-                buffer += ',';
-                appendReal17(buffer, gradients[i][k]);
-            }
+            appendReal17Columns(buffer, gradients[i]);
             buffer += '\n';
         }
         out.write(buffer);
@@ -78,7 +75,7 @@ void addEvalCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
         "a header if none of its fields is a number; any other malformed line is refused "
         "(FILE:LINE). Output: CSV with the header value,gx,gy,gz and 17 significant digits; an "
         "output file is written only on success.");
-    sub->add_option("scene", opt->scene, "Scene file (JSON); - reads standard input")->required();
+    addSceneArgument(*sub, opt->scene);
     sub->add_option("--points,-p", opt->points, "CSV file of points x,y,z; - reads standard input")
         ->required();
     sub->add_option("-o,--output", opt->output,

@@ -74,7 +74,7 @@ void addInfoCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
         "expanded, shared), depth, definitions, bounds, support and extent ({min, max}, null for "
         "an infinite side, null if empty), lipschitz (null if unbounded), iso, cutoff, scale and "
         "program (tapes, clauses, primitives, instances, groups, bvh_nodes, frames, bytes).");
-    sub->add_option("scene", opt->scene, "Scene file (JSON); - reads standard input")->required();
+    addSceneArgument(*sub, opt->scene);
     commands.push_back(Subcommand{sub, [opt] { return runInfo(*opt); }});
 }
 

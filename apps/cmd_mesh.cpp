@@ -81,7 +81,7 @@ void addMeshCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
                 "surface is closed; vdb, OpenVDB's volumeToMesh on a sparse sampled grid. The "
                 "format follows the extension (.obj .ply .stl .off); the file is written only on "
                 "success.");
-    sub->add_option("scene", opt->scene, "Scene file (JSON); - reads standard input")->required();
+    addSceneArgument(*sub, opt->scene);
     sub->add_option("-o,--output", opt->output, "Output mesh file (.obj, .ply, .stl, .off)")->required();
     sub->add_option("--voxel-size", opt->voxelSize, "Cell size in scene units");
     sub->add_option("--resolution", opt->resolution,

@@ -83,7 +83,7 @@ void addRenderCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     sub->footer("Camera, lights, material and image size come from the scene (defaults: a camera "
                 "framing the solid, one light over the camera's shoulder). The image is written "
                 "only on success.");
-    sub->add_option("scene", opt->scene, "Scene file (JSON); - reads standard input")->required();
+    addSceneArgument(*sub, opt->scene);
     sub->add_option("-o,--output", opt->output, "Output PNG file")->required();
     sub->add_option("--width", opt->width, "Image width in pixels (default: the scene's)");
     sub->add_option("--height", opt->height, "Image height in pixels (default: the scene's)");

@@ -51,7 +51,7 @@ void addSampleCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     sub->footer("Only the 8^3 blocks that the interval bounds say may hold the surface (within "
                 "the narrow band) are evaluated. The FloatGrid is named \"field\"; its metadata "
                 "hold iso, voxel_size, band_width_voxels and scene_scale. Written only on success.");
-    sub->add_option("scene", opt->scene, "Scene file (JSON); - reads standard input")->required();
+    addSceneArgument(*sub, opt->scene);
     sub->add_option("-o,--output", opt->output, "Output .vdb file")->required();
     sub->add_option("--voxel-size", opt->voxelSize, "Voxel size in scene units");
     sub->add_option("--resolution", opt->resolution,

@@ -53,14 +53,8 @@ int runTrace(const TraceOptions& opt) {
         if (bi.closestHit(r, 0, kInfinity, h)) {
             buffer += "1,";
             appendReal17(buffer, h.t);
-            for (int k = 0; k < 3; ++k) {
-                buffer += ',';
-                appendReal17(buffer, h.p[k]);
-            }
-            for (int k = 0; k < 3; ++k) {
-                buffer += ',';
-                appendReal17(buffer, h.n[k]);
-            }
+            appendReal17Columns(buffer, h.p);
+            appendReal17Columns(buffer, h.n);
             buffer += '\n';
         } else {
             buffer += "0,,,,,,,\n";
@@ -85,7 +79,7 @@ void addTraceCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
         "in its units). Output: CSV with the header hit,t,px,py,pz,nx,ny,nz: hit is 1 with the "
         "first hit with t > 0 and its outward unit normal, or 0 with the other columns empty. "
         "Numbers have 17 significant digits; an output file is written only on success.");
-    sub->add_option("scene", opt->scene, "Scene file (JSON); - reads standard input")->required();
+    addSceneArgument(*sub, opt->scene);
     sub->add_option("--rays,-r", opt->rays, "CSV file of rays; - reads standard input")->required();
     sub->add_option("-o,--output", opt->output,
                     "Output CSV file (default: standard output); written only on success");

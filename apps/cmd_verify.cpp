@@ -91,7 +91,7 @@ void addVerifyCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
                 "surface, the agreement of rays traced against the mesh (watertight triangle "
                 "test) and against the field, the normal angle error, boundary and non-manifold "
                 "edges and the Euler characteristic.");
-    sub->add_option("scene", opt->scene, "Scene file (JSON); - reads standard input")->required();
+    addSceneArgument(*sub, opt->scene);
     sub->add_option("--mesh,-m", opt->mesh, "Mesh file (.obj, .ply, .stl, .off)")->required();
     sub->add_option("--rays", opt->rays, "Rays traced against both (default 4096)");
     sub->add_option("--seed", opt->seed, "Seed of the rays");

@@ -252,6 +252,16 @@ class SceneReader {
         throw SceneError(m_file, path, e.what());
     }
 
+    /// @p make() (a tree builder call), its refusal rethrown by failBuilder.
+    template <typename Make>
+    Tree built(const Where& w, Make&& make) const {
+        try {
+            return make();
+        } catch (const InvalidArgument& e) {
+            failBuilder(w, e);
+        }
+    }
+
     std::int64_t addSegment(std::int64_t parent, std::string_view key, std::int64_t index) {
         m_segments.push_back(Segment{parent, key, index});
         return static_cast<std::int64_t>(m_segments.size()) - 1;
@@ -442,20 +452,12 @@ class SceneReader {
         switch (kind) {
             case Kind::Point: {
                 Vec3 c = requireVec3(obj, w, "center");
-                try {
-                    return point(c, radius, strength, k);
-                } catch (const InvalidArgument& e) {
-                    failBuilder(w, e);
-                }
+                return built(w, [&] { return point(c, radius, strength, k); });
             }
             case Kind::Segment: {
                 Vec3 a = requireVec3(obj, w, "a");
                 Vec3 b = requireVec3(obj, w, "b");
-                try {
-                    return segment(a, b, radius, strength, k);
-                } catch (const InvalidArgument& e) {
-                    failBuilder(w, e);
-                }
+                return built(w, [&] { return segment(a, b, radius, strength, k); });
             }
             case Kind::Triangle: {
                 const json& v = require(obj, w, "vertices");
@@ -463,38 +465,22 @@ class SceneReader {
                 array(v, wv, "an array of 3 points");
                 if (v.size() != 3) fail(wv, "must have 3 points, got " + std::to_string(v.size()));
                 std::vector<Vec3> p = points(v, wv, 3);
-                try {
-                    return triangle(p[0], p[1], p[2], radius, strength, k);
-                } catch (const InvalidArgument& e) {
-                    failBuilder(w, e);
-                }
+                return built(w, [&] { return triangle(p[0], p[1], p[2], radius, strength, k); });
             }
             case Kind::Polygon: {
                 std::vector<Vec3> p = points(require(obj, w, "vertices"), w.key("vertices"), 0);
-                try {
-                    return polygon(std::move(p), radius, strength, k);
-                } catch (const InvalidArgument& e) {
-                    failBuilder(w, e);
-                }
+                return built(w, [&] { return polygon(std::move(p), radius, strength, k); });
             }
             case Kind::Circle: {
                 Vec3 c = requireVec3(obj, w, "center");
                 Vec3 n = requireVec3(obj, w, "normal");
                 Real r = requireReal(obj, w, "circle_radius");
-                try {
-                    return circle(c, n, r, radius, strength, k);
-                } catch (const InvalidArgument& e) {
-                    failBuilder(w, e);
-                }
+                return built(w, [&] { return circle(c, n, r, radius, strength, k); });
             }
             case Kind::Box: {
                 Vec3 lo = requireVec3(obj, w, "min");
                 Vec3 hi = requireVec3(obj, w, "max");
-                try {
-                    return box(lo, hi, radius, strength, k);
-                } catch (const InvalidArgument& e) {
-                    failBuilder(w, e);
-                }
+                return built(w, [&] { return box(lo, hi, radius, strength, k); });
             }
             default:
                 break;
@@ -577,11 +563,7 @@ class SceneReader {
             default:
                 fail(w, "internal: not an implicit shape");
         }
-        try {
-            return implicit(shape);
-        } catch (const InvalidArgument& e) {
-            failBuilder(w, e);
-        }
+        return built(w, [&] { return implicit(shape); });
     }
 
     /// worldFromChild of a transform node: matrix * translate * rotate * scale.

@@ -3,6 +3,7 @@
 #include <blobtree/scene/scene.h>
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -32,15 +33,6 @@ void appendNumber(std::string& out, Real v) {
 
 void appendString(std::string& out, const std::string& s) { out += nlohmann::json(s).dump(); }
 
-void appendVec3(std::string& out, const Vec3& v) {
-    out += '[';
-    for (int i = 0; i < 3; ++i) {
-        if (i) out += ", ";
-        appendNumber(out, v[i]);
-    }
-    out += ']';
-}
-
 template <typename Container>
 void appendNumbers(std::string& out, const Container& values) {
     out += '[';
@@ -51,6 +43,10 @@ void appendNumbers(std::string& out, const Container& values) {
         appendNumber(out, v);
     }
     out += ']';
+}
+
+void appendVec3(std::string& out, const Vec3& v) {
+    appendNumbers(out, std::array<Real, 3>{v[0], v[1], v[2]});
 }
 
 /// True if @p s can be written as a JSON string (valid UTF-8).
@@ -205,6 +201,21 @@ class SceneWriter {
         m_out.append(static_cast<std::size_t>(2 * depth), ' ');
     }
 
+    /// Appends ", "KEY": ", the start of a member after the first.
+    void appendKey(const char* key) {
+        m_out += ", \"";
+        m_out += key;
+        m_out += "\": ";
+    }
+    void numberField(const char* key, Real v) {
+        appendKey(key);
+        appendNumber(m_out, v);
+    }
+    void vec3Field(const char* key, const Vec3& v) {
+        appendKey(key);
+        appendVec3(m_out, v);
+    }
+
     void writeRef(const Node* n) {
         m_out += "{\"type\": \"ref\", \"name\": ";
         appendString(m_out, m_names.at(n));
@@ -212,18 +223,15 @@ class SceneWriter {
     }
 
     void writeKernel(const Primitive& p) {
-        m_out += ", \"radius\": ";
-        appendNumber(m_out, p.radius);
-        m_out += ", \"strength\": ";
-        appendNumber(m_out, p.strength);
+        numberField("radius", p.radius);
+        numberField("strength", p.strength);
         m_out += ", \"kernel\": \"";
         m_out += sceneKernelName(p.kernel.type);
         m_out += '"';
         if (p.kernel.type == KernelType::Poly) {
             m_out += ", \"exponent\": " + std::to_string(p.kernel.exponent);
         } else if (p.kernel.type == KernelType::Blinn) {
-            m_out += ", \"blobbiness\": ";
-            appendNumber(m_out, p.kernel.blobbiness);
+            numberField("blobbiness", p.kernel.blobbiness);
         }
     }
 
@@ -244,31 +252,23 @@ class SceneWriter {
             [&](const auto& s) {
                 using S = std::decay_t<decltype(s)>;
                 if constexpr (std::is_same_v<S, PointSkeleton>) {
-                    m_out += ", \"center\": ";
-                    appendVec3(m_out, s.center);
+                    vec3Field("center", s.center);
                 } else if constexpr (std::is_same_v<S, SegmentSkeleton>) {
-                    m_out += ", \"a\": ";
-                    appendVec3(m_out, s.a);
-                    m_out += ", \"b\": ";
-                    appendVec3(m_out, s.b);
+                    vec3Field("a", s.a);
+                    vec3Field("b", s.b);
                 } else if constexpr (std::is_same_v<S, TriangleSkeleton>) {
-                    m_out += ", \"vertices\": ";
+                    appendKey("vertices");
                     writePoints({s.a, s.b, s.c});
                 } else if constexpr (std::is_same_v<S, PolygonSkeleton>) {
-                    m_out += ", \"vertices\": ";
+                    appendKey("vertices");
                     writePoints(s.vertices);
                 } else if constexpr (std::is_same_v<S, CircleSkeleton>) {
-                    m_out += ", \"center\": ";
-                    appendVec3(m_out, s.center);
-                    m_out += ", \"normal\": ";
-                    appendVec3(m_out, s.normal);
-                    m_out += ", \"circle_radius\": ";
-                    appendNumber(m_out, s.radius);
+                    vec3Field("center", s.center);
+                    vec3Field("normal", s.normal);
+                    numberField("circle_radius", s.radius);
                 } else if constexpr (std::is_same_v<S, BoxSkeleton>) {
-                    m_out += ", \"min\": ";
-                    appendVec3(m_out, s.lo);
-                    m_out += ", \"max\": ";
-                    appendVec3(m_out, s.hi);
+                    vec3Field("min", s.lo);
+                    vec3Field("max", s.hi);
                 }
             },
             p.skeleton);
@@ -280,51 +280,41 @@ class SceneWriter {
         m_out += "{\"type\": \"";
         m_out += sceneShapeName(s.type);
         m_out += '"';
-        auto field = [&](const char* key, Real v) {
-            m_out += ", \"";
-            m_out += key;
-            m_out += "\": ";
-            appendNumber(m_out, v);
-        };
         switch (s.type) {
             case ShapeType::Sphere:
-                m_out += ", \"center\": ";
-                appendVec3(m_out, s.center);
-                field("radius", s.radius);
+                vec3Field("center", s.center);
+                numberField("radius", s.radius);
                 break;
             case ShapeType::Cube:
-                m_out += ", \"min\": ";
-                appendVec3(m_out, s.lo);
-                m_out += ", \"max\": ";
-                appendVec3(m_out, s.hi);
+                vec3Field("min", s.lo);
+                vec3Field("max", s.hi);
                 break;
             case ShapeType::Torus:
-                field("major", s.major);
-                field("minor", s.minor);
+                numberField("major", s.major);
+                numberField("minor", s.minor);
                 break;
             case ShapeType::Cylinder:
-                field("radius", s.radius);
+                numberField("radius", s.radius);
                 break;
             case ShapeType::Paraboloid:
             case ShapeType::Hyperboloid:
                 break;
             case ShapeType::Quadric:
-                m_out += ", \"coefficients\": ";
+                appendKey("coefficients");
                 appendNumbers(m_out, s.coefficients);
                 break;
             case ShapeType::Superellipsoid:
-                m_out += ", \"exponents\": ";
+                appendKey("exponents");
                 appendNumbers(m_out, std::array<Real, 2>{s.exponents[0], s.exponents[1]});
                 break;
             case ShapeType::Supertoroid:
-                field("major", s.major);
-                field("minor", s.minor);
-                m_out += ", \"exponents\": ";
+                numberField("major", s.major);
+                numberField("minor", s.minor);
+                appendKey("exponents");
                 appendNumbers(m_out, std::array<Real, 2>{s.exponents[0], s.exponents[1]});
                 break;
             case ShapeType::Ratioquadric:
-                m_out += ", \"exponents\": ";
-                appendVec3(m_out, s.exponents);
+                vec3Field("exponents", s.exponents);
                 break;
             case ShapeType::Polynomial:
                 m_out += ", \"terms\": [";
@@ -446,12 +436,9 @@ class SceneWriter {
             const Camera& c = *m_scene.camera;
             m_out += ",\n  \"camera\": {\"eye\": ";
             appendVec3(m_out, c.eye);
-            m_out += ", \"target\": ";
-            appendVec3(m_out, c.target);
-            m_out += ", \"up\": ";
-            appendVec3(m_out, c.up);
-            m_out += ", \"fov_deg\": ";
-            appendNumber(m_out, c.fovDeg);
+            vec3Field("target", c.target);
+            vec3Field("up", c.up);
+            numberField("fov_deg", c.fovDeg);
             m_out += '}';
         }
         if (!m_scene.lights.empty()) {
@@ -466,10 +453,8 @@ class SceneWriter {
                     m_out += "{\"type\": \"directional\", \"direction\": ";
                     appendVec3(m_out, l.direction);
                 }
-                m_out += ", \"intensity\": ";
-                appendNumber(m_out, l.intensity);
-                m_out += ", \"color\": ";
-                appendVec3(m_out, l.color);
+                numberField("intensity", l.intensity);
+                vec3Field("color", l.color);
                 m_out += '}';
             }
             m_out += "\n  ]";
@@ -478,10 +463,8 @@ class SceneWriter {
                  ", \"height\": " + std::to_string(m_scene.image.height) + "}";
         m_out += ",\n  \"material\": {\"color\": ";
         appendVec3(m_out, m_scene.material.color);
-        m_out += ", \"specular\": ";
-        appendNumber(m_out, m_scene.material.specular);
-        m_out += ", \"shininess\": ";
-        appendNumber(m_out, m_scene.material.shininess);
+        numberField("specular", m_scene.material.specular);
+        numberField("shininess", m_scene.material.shininess);
         m_out += '}';
     }
 
