@@ -556,7 +556,8 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
         GroupRay& r = m_rays[gi];
         r.o = g.frame == 0 ? o : tape.frames[g.frame].localFromTape.apply(o);
         r.d = g.frame == 0 ? d : Vec3(tape.frames[g.frame].localFromTape.A * d);
-        r.invD = r.d.cwiseInverse();
+        for (int i = 0; i < 3; ++i)  // a zero component's slab is the whole line or nothing
+            r.invD[i] = r.d[i] != 0 ? 1 / r.d[i] : std::copysign(kInfinity, r.d[i]);
         if (g.bvh.empty()) {
             for (std::uint32_t m = 0; m < g.size(); ++m) consider(gi, m);
             continue;

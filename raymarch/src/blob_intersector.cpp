@@ -218,7 +218,7 @@ bool BlobIntersector::traceExact(const Ray& ray, Real t0, Real t1, Mode mode,
             // The root's error from the polynomial's rounding: the span's bound on it over the
             // slope. Polish on the field itself only where that exceeds the requested
             // tolerance, in a bracket that holds the field's crossing if the slope holds.
-            Real rootError = fieldError / std::fabs(d);
+            Real rootError = d != 0 ? fieldError / std::fabs(d) : kInfinity;  // a double root: polish
             h.t = t;
             h.p = ray.at(t);
             if (!(rootError <= want)) {

@@ -57,6 +57,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <random>
 #include <sstream>
@@ -107,7 +108,7 @@ struct KernelModel {
                 return LD(1.5) * q * q;
             }
             case KernelType::Blinn: return std::exp(-b * u);
-            case KernelType::InverseSquare: return 1 / u;
+            case KernelType::InverseSquare: return u > 0 ? 1 / u : std::numeric_limits<LD>::infinity();
         }
         return 0;
     }
