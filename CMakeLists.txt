@@ -30,7 +30,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 
 add_subdirectory(fields)
-add_subdirectory(blobtree)
+add_subdirectory(tree)
 add_subdirectory(raymarch)
 add_subdirectory(polygonize)
 add_subdirectory(scene)
