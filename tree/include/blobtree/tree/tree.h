@@ -7,6 +7,7 @@
 /// Field convention: the surface is {f = iso}, the solid {f > iso}. A skeletal primitive has the
 /// field s K(d(p) / R); an implicit shape the field iso - F(p).
 
+#include <blobtree/fields/error.h>
 #include <blobtree/fields/implicit.h>
 #include <blobtree/fields/kernels.h>
 #include <blobtree/fields/math.h>
@@ -19,19 +20,6 @@
 #include <vector>
 
 namespace blobtree {
-
-/// Thrown by the tree builders for an invalid argument. @c field names the offending
-/// parameter as the scene format spells it ("radius", "vertices[2]", "children"), so a loader
-/// can prefix its own path.
-class InvalidArgument : public std::invalid_argument {
-public:
-    InvalidArgument(std::string field, const std::string& what)
-        : std::invalid_argument(what), m_field(std::move(field)) {}
-    const std::string& field() const { return m_field; }
-
-private:
-    std::string m_field;
-};
 
 enum class NodeType : std::uint8_t { Primitive, Implicit, Sum, Max, Min, Difference, Transform };
 
