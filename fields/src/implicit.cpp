@@ -11,6 +11,8 @@
 
 #include <blobtree/fields/implicit.h>
 
+#include "validation.h"
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
@@ -512,34 +514,6 @@ Interval polynomialRange(const std::vector<PolynomialTerm>& terms, const Interva
 // Names and factories
 // -------------------------------------------------------------------------------------------------
 
-const char* shapeName(ShapeType t) {
-    switch (t) {
-        case ShapeType::Sphere:
-            return "sphere";
-        case ShapeType::Cube:
-            return "cube";
-        case ShapeType::Torus:
-            return "torus";
-        case ShapeType::Cylinder:
-            return "cylinder";
-        case ShapeType::Paraboloid:
-            return "paraboloid";
-        case ShapeType::Hyperboloid:
-            return "hyperboloid";
-        case ShapeType::Quadric:
-            return "quadric";
-        case ShapeType::Superellipsoid:
-            return "superellipsoid";
-        case ShapeType::Supertoroid:
-            return "supertoroid";
-        case ShapeType::Ratioquadric:
-            return "ratioquadric";
-        case ShapeType::Polynomial:
-            return "polynomial";
-    }
-    return "unknown";
-}
-
 ImplicitShape ImplicitShape::sphere(const Vec3& center, Real radius) {
     ImplicitShape s;
     s.type = ShapeType::Sphere;
@@ -963,6 +937,81 @@ Real ImplicitShape::gradientBound(const AABB& box) const {
         }
     }
     return kInfinity;
+}
+
+using detail::formatNumber;
+using detail::requireFinite;
+
+void ImplicitShape::validate() const {
+    const ImplicitShape& s = *this;
+    auto exponentIn = [](Real v, Real low, Real high, bool openLo, const std::string& field) {
+        bool ok = std::isfinite(v) && (openLo ? v > low : v >= low) && v <= high;
+        if (!ok)
+            throw InvalidArgument(field, "must be in " + std::string(openLo ? "(" : "[") +
+                                             formatNumber(low) + ", " + formatNumber(high) + "], got " + formatNumber(v));
+    };
+    switch (s.type) {
+        case ShapeType::Sphere:
+            requireFinite(s.center, "center");
+            detail::requirePositive(s.radius, "radius");
+            break;
+        case ShapeType::Cube:
+            requireFinite(s.lo, "min");
+            requireFinite(s.hi, "max");
+            if (!(s.lo.array() < s.hi.array()).all())
+                throw InvalidArgument("max", "must exceed min on every axis");
+            break;
+        case ShapeType::Torus:
+            detail::requirePositive(s.major, "major");
+            detail::requirePositive(s.minor, "minor");
+            break;
+        case ShapeType::Cylinder: detail::requirePositive(s.radius, "radius"); break;
+        case ShapeType::Paraboloid:
+        case ShapeType::Hyperboloid: break;
+        case ShapeType::Quadric: {
+            bool any = false;
+            for (int i = 0; i < 10; ++i) {
+                if (!std::isfinite(s.coefficients[i]))
+                    throw InvalidArgument("coefficients[" + std::to_string(i) + "]",
+                                          "must be finite");
+                if (i < 9 && s.coefficients[i] != 0) any = true;
+            }
+            if (!any) throw InvalidArgument("coefficients", "are constant (no surface)");
+            break;
+        }
+        case ShapeType::Superellipsoid:
+            for (int i = 0; i < 2; ++i)
+                exponentIn(s.exponents[i], 0.01, 100, false,
+                           "exponents[" + std::to_string(i) + "]");
+            break;
+        case ShapeType::Supertoroid:
+            detail::requirePositive(s.major, "major");
+            detail::requirePositive(s.minor, "minor");
+            for (int i = 0; i < 2; ++i)
+                exponentIn(s.exponents[i], 0.01, 100, false,
+                           "exponents[" + std::to_string(i) + "]");
+            break;
+        case ShapeType::Ratioquadric:
+            for (int i = 0; i < 3; ++i)
+                exponentIn(s.exponents[i], 0, 1, true, "exponents[" + std::to_string(i) + "]");
+            break;
+        case ShapeType::Polynomial: {
+            if (s.terms.empty()) throw InvalidArgument("terms", "must not be empty");
+            bool nonConstant = false;
+            for (std::size_t i = 0; i < s.terms.size(); ++i) {
+                const PolynomialTerm& t = s.terms[i];
+                std::string f = "terms[" + std::to_string(i) + "]";
+                if (!std::isfinite(t.c)) throw InvalidArgument(f, "coefficient must be finite");
+                if (t.i < 0 || t.j < 0 || t.k < 0)
+                    throw InvalidArgument(f, "powers must be non-negative integers");
+                if (t.i + t.j + t.k > 64)
+                    throw InvalidArgument(f, "total degree must be at most 64");
+                if (t.c != 0 && t.i + t.j + t.k > 0) nonConstant = true;
+            }
+            if (!nonConstant) throw InvalidArgument("terms", "are constant (no surface)");
+            break;
+        }
+    }
 }
 
 }  // namespace blobtree

@@ -1,21 +1,11 @@
 #include <blobtree/fields/skeletons.h>
 
+#include "validation.h"
+
 #include <algorithm>
 #include <cmath>
 
 namespace blobtree {
-
-const char* skeletonName(SkeletonType t) {
-    switch (t) {
-    case SkeletonType::Point: return "point";
-    case SkeletonType::Segment: return "segment";
-    case SkeletonType::Triangle: return "triangle";
-    case SkeletonType::Polygon: return "polygon";
-    case SkeletonType::Circle: return "circle";
-    case SkeletonType::Box: return "box";
-    }
-    return "unknown";
-}
 
 namespace {
 
@@ -277,6 +267,121 @@ Interval BoxSkeleton::distanceRange(const AABB& box) const {
     Real dMin = boxBoxDistance(box, bounds());
     Real dMax = detail::maxDistanceAtCorners(*this, box);
     return Interval(std::max(Real(0), nextDown(dMin)), dMax);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameter checks
+
+namespace {
+
+/// 2D segment intersection test for the simple-polygon check (closed segments).
+bool segmentsIntersect2(const Vec2& p1, const Vec2& p2, const Vec2& q1, const Vec2& q2) {
+    auto orient = [](const Vec2& a, const Vec2& b, const Vec2& c) {
+        Real v = differenceOfProducts(b.x() - a.x(), c.y() - a.y(), b.y() - a.y(), c.x() - a.x());
+        return (v > 0) - (v < 0);
+    };
+    auto onSeg = [](const Vec2& a, const Vec2& b, const Vec2& c) {
+        return std::min(a.x(), b.x()) <= c.x() && c.x() <= std::max(a.x(), b.x()) &&
+               std::min(a.y(), b.y()) <= c.y() && c.y() <= std::max(a.y(), b.y());
+    };
+    int o1 = orient(p1, p2, q1), o2 = orient(p1, p2, q2), o3 = orient(q1, q2, p1),
+        o4 = orient(q1, q2, p2);
+    if (o1 != o2 && o3 != o4) return true;
+    if (o1 == 0 && onSeg(p1, p2, q1)) return true;
+    if (o2 == 0 && onSeg(p1, p2, q2)) return true;
+    if (o3 == 0 && onSeg(q1, q2, p1)) return true;
+    if (o4 == 0 && onSeg(q1, q2, p2)) return true;
+    return false;
+}
+
+}  // namespace
+
+using detail::formatNumber;
+using detail::indexed;
+using detail::minFeature;
+using detail::requireFinite;
+
+void PointSkeleton::validate() const { requireFinite(center, "center"); }
+
+void SegmentSkeleton::validate() const {
+    requireFinite(a, "a");
+    requireFinite(b, "b");
+    Real mag = std::max(a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff());
+    if ((b - a).norm() <= minFeature(mag)) throw InvalidArgument("b", "segment has zero length");
+}
+
+void TriangleSkeleton::validate() const {
+    requireFinite(a, "vertices[0]");
+    requireFinite(b, "vertices[1]");
+    requireFinite(c, "vertices[2]");
+    Vec3 e0 = b - a, e1 = c - a, e2 = c - b;
+    Real longest = std::max({e0.norm(), e1.norm(), e2.norm()});
+    Real mag = std::max({a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff(), c.cwiseAbs().maxCoeff()});
+    // Degenerate if the smallest height is below the representable feature size.
+    Real area2 = e0.cross(e1).norm();
+    if (!(longest > minFeature(mag)) || !(area2 / longest > minFeature(std::max(mag, longest))))
+        throw InvalidArgument("vertices", "triangle is degenerate (collinear vertices)");
+}
+
+void PolygonSkeleton::validate() const {
+    const std::vector<Vec3>& vs = vertices;
+    std::size_t n = vs.size();
+    if (n < 3) throw InvalidArgument("vertices", "a polygon needs at least 3 vertices");
+    Real mag = 0, size = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        requireFinite(vs[i], indexed("vertices", i));
+        mag = std::max(mag, vs[i].cwiseAbs().maxCoeff());
+    }
+    for (std::size_t i = 0; i < n; ++i) size = std::max(size, (vs[i] - vs[0]).norm());
+    // Newell's normal gives twice the area vector.
+    Vec3 nw = Vec3::Zero();
+    for (std::size_t i = 0; i < n; ++i) nw += vs[i].cross(vs[(i + 1) % n]);
+    Real area2 = nw.norm();
+    if (!(size > minFeature(mag)) || !(area2 / size > minFeature(std::max(mag, size))))
+        throw InvalidArgument("vertices", "polygon is degenerate (zero area)");
+    Vec3 nrm = nw / area2;
+    for (std::size_t i = 0; i < n; ++i) {
+        Real h = std::fabs(nrm.dot(vs[i] - vs[0]));
+        if (h > 1e-9 * size + minFeature(mag))
+            throw InvalidArgument(indexed("vertices", i),
+                                  "is not coplanar with the others (off by " + formatNumber(h) + ")");
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        if ((vs[(i + 1) % n] - vs[i]).norm() <= minFeature(mag))
+            throw InvalidArgument(indexed("vertices", (i + 1) % n), "repeats the previous vertex");
+    }
+    if (n > 4096) throw InvalidArgument("vertices", "a polygon may have at most 4096 vertices");
+    // Simple: no two non-adjacent edges meet (in the plane's 2D frame).
+    Vec3 bu = (std::fabs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(nrm).normalized();
+    Vec3 bw = nrm.cross(bu);
+    std::vector<Vec2> q(n);
+    for (std::size_t i = 0; i < n; ++i) q[i] = Vec2(bu.dot(vs[i] - vs[0]), bw.dot(vs[i] - vs[0]));
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = i + 1; j < n; ++j) {
+            if (j == i + 1 || (i == 0 && j == n - 1)) continue;
+            if (segmentsIntersect2(q[i], q[(i + 1) % n], q[j], q[(j + 1) % n]))
+                throw InvalidArgument("vertices", "polygon is not simple (edges " +
+                                                      std::to_string(i) + " and " +
+                                                      std::to_string(j) + " cross)");
+        }
+}
+
+void CircleSkeleton::validate() const {
+    requireFinite(center, "center");
+    requireFinite(normal, "normal");
+    if (!(normal.norm() > 0)) throw InvalidArgument("normal", "must be non-zero");
+    if (!std::isfinite(radius) || !(radius > 0))
+        throw InvalidArgument("circle_radius", "must be finite and > 0, got " + formatNumber(radius));
+}
+
+void CircleSkeleton::prepare() {
+    if (std::fabs(normal.squaredNorm() - 1) > 8 * kMachineEpsilon) normal.normalize();
+}
+
+void BoxSkeleton::validate() const {
+    requireFinite(lo, "min");
+    requireFinite(hi, "max");
+    if (!(lo.array() <= hi.array()).all()) throw InvalidArgument("max", "must be >= min on every axis");
 }
 
 }  // namespace blobtree

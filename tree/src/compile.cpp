@@ -13,29 +13,19 @@ namespace detail {
 
 Real PrimGroup::distanceSquared(std::uint32_t m, const Vec3& q, Vec3& closest) const {
     std::uint32_t i = skelIndex[m];
-    switch (skel[m]) {
-        case SkeletonType::Point: closest = points[i]; return (q - points[i]).squaredNorm();
-        case SkeletonType::Segment: return segments[i].distanceSquared(q, closest);
-        case SkeletonType::Triangle: return triangles[i].distanceSquared(q, closest);
-        case SkeletonType::Polygon: return polygons[i].distanceSquared(q, closest);
-        case SkeletonType::Circle: return circles[i].distanceSquared(q, closest);
-        case SkeletonType::Box: return boxSkeletons[i].distanceSquared(q, closest);
-    }
-    return kInfinity;
+    return visitSkeletonType(skel[m], [&](auto kind) {
+        using S = typename decltype(kind)::type;
+        return table<S>()[i].distanceSquared(q, closest);
+    });
 }
 
 Interval PrimGroup::distanceRange(std::uint32_t m, const AABB& box) const {
     if (!box.isFinite()) return Interval(0, kInfinity);
     std::uint32_t i = skelIndex[m];
-    switch (skel[m]) {
-        case SkeletonType::Point: return PointSkeleton{points[i]}.distanceRange(box);
-        case SkeletonType::Segment: return segments[i].distanceRange(box);
-        case SkeletonType::Triangle: return triangles[i].distanceRange(box);
-        case SkeletonType::Polygon: return polygons[i].distanceRange(box);
-        case SkeletonType::Circle: return circles[i].distanceRange(box);
-        case SkeletonType::Box: return boxSkeletons[i].distanceRange(box);
-    }
-    return Interval(0, kInfinity);
+    return visitSkeletonType(skel[m], [&](auto kind) {
+        using S = typename decltype(kind)::type;
+        return table<S>()[i].distanceRange(box);
+    });
 }
 
 PrimGroup PrimGroup::subset(const std::vector<std::uint32_t>& keep, std::size_t bvhAbove) const {
@@ -55,32 +45,10 @@ PrimGroup PrimGroup::subset(const std::vector<std::uint32_t>& keep, std::size_t 
         g.boxes.push_back(boxes[m]);
         g.support.extend(boxes[m]);
         std::uint32_t i = skelIndex[m];
-        switch (skel[m]) {
-            case SkeletonType::Point:
-                g.skelIndex.push_back(std::uint32_t(g.points.size()));
-                g.points.push_back(points[i]);
-                break;
-            case SkeletonType::Segment:
-                g.skelIndex.push_back(std::uint32_t(g.segments.size()));
-                g.segments.push_back(segments[i]);
-                break;
-            case SkeletonType::Triangle:
-                g.skelIndex.push_back(std::uint32_t(g.triangles.size()));
-                g.triangles.push_back(triangles[i]);
-                break;
-            case SkeletonType::Polygon:
-                g.skelIndex.push_back(std::uint32_t(g.polygons.size()));
-                g.polygons.push_back(polygons[i]);
-                break;
-            case SkeletonType::Circle:
-                g.skelIndex.push_back(std::uint32_t(g.circles.size()));
-                g.circles.push_back(circles[i]);
-                break;
-            case SkeletonType::Box:
-                g.skelIndex.push_back(std::uint32_t(g.boxSkeletons.size()));
-                g.boxSkeletons.push_back(boxSkeletons[i]);
-                break;
-        }
+        visitSkeletonType(skel[m], [&](auto kind) {
+            using S = typename decltype(kind)::type;
+            g.addSkeleton(table<S>()[i]);
+        });
     }
     finishGroup(g, 4, bvhAbove);
     return g;
@@ -323,32 +291,7 @@ private:
             AABB sb = std::visit([](const auto& s) { return s.bounds(); }, p.skeleton);
             g.boxes.push_back(sb.inflated(nextUp(p.radius * m.k.aCut * (1 + gamma(2)))));
             g.support.extend(g.boxes.back());
-            switch (p.skeletonType()) {
-                case SkeletonType::Point:
-                    g.skelIndex.push_back(std::uint32_t(g.points.size()));
-                    g.points.push_back(std::get<PointSkeleton>(p.skeleton).center);
-                    break;
-                case SkeletonType::Segment:
-                    g.skelIndex.push_back(std::uint32_t(g.segments.size()));
-                    g.segments.push_back(std::get<SegmentSkeleton>(p.skeleton));
-                    break;
-                case SkeletonType::Triangle:
-                    g.skelIndex.push_back(std::uint32_t(g.triangles.size()));
-                    g.triangles.push_back(std::get<TriangleSkeleton>(p.skeleton));
-                    break;
-                case SkeletonType::Polygon:
-                    g.skelIndex.push_back(std::uint32_t(g.polygons.size()));
-                    g.polygons.push_back(std::get<PolygonSkeleton>(p.skeleton));
-                    break;
-                case SkeletonType::Circle:
-                    g.skelIndex.push_back(std::uint32_t(g.circles.size()));
-                    g.circles.push_back(std::get<CircleSkeleton>(p.skeleton));
-                    break;
-                case SkeletonType::Box:
-                    g.skelIndex.push_back(std::uint32_t(g.boxSkeletons.size()));
-                    g.boxSkeletons.push_back(std::get<BoxSkeleton>(p.skeleton));
-                    break;
-            }
+            std::visit([&g](const auto& s) { g.addSkeleton(s); }, p.skeleton);
         }
         finishPrimGroup(g, m_options.bvhLeafSize, kBruteForceMembers);
         return g;
@@ -558,13 +501,11 @@ ProgramStats Program::stats() const {
             s.primitives += g.size();
             s.bvhNodes += g.bvh.nodes.size();
             s.bytes += g.size() * (sizeof(Real) * 4 + sizeof(AABB) + 8) +
-                       g.bvh.nodes.size() * sizeof(detail::Bvh::Node) +
-                       g.points.size() * sizeof(Vec3) + g.segments.size() * sizeof(SegmentSkeleton) +
-                       g.triangles.size() * sizeof(TriangleSkeleton) +
-                       g.circles.size() * sizeof(CircleSkeleton) +
-                       g.boxSkeletons.size() * sizeof(BoxSkeleton);
-            for (const PolygonSkeleton& p : g.polygons)
-                s.bytes += sizeof(PolygonSkeleton) + p.vertices.size() * sizeof(Vec3);
+                       g.bvh.nodes.size() * sizeof(detail::Bvh::Node);
+            forEachSkeletonType([&](auto kind) {
+                using S = typename decltype(kind)::type;
+                for (const S& sk : g.table<S>()) s.bytes += sizeof(S) + heapBytes(sk);
+            });
         }
         for (const detail::InstGroup& g : t.instGroups) s.bvhNodes += g.bvh.nodes.size();
     }

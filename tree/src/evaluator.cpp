@@ -250,7 +250,7 @@ void accumulatePointRun(const PrimGroup& g, const PrimGroup::Run& run, const Rea
     // Branch-free: u is clamped to the cut (keeping K finite) and the contribution masked, so
     // that points outside the support add exactly 0.
     for (std::uint32_t m = run.begin; m < run.end; ++m) {
-        const Vec3& c = g.points[g.skelIndex[m]];
+        const Vec3& c = g.table<PointSkeleton>()[g.skelIndex[m]].center;
         const Real cx = c.x(), cy = c.y(), cz = c.z();
         const Real invR2 = g.invR2[m], uCut = g.uCut[m], s = g.strength[m];
         for (std::size_t i = 0; i < n; ++i) {

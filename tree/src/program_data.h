@@ -5,6 +5,8 @@
 
 #include <cstdint>
 #include <memory>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 namespace blobtree::detail {
@@ -32,6 +34,12 @@ struct Bvh {
 
 enum class GroupOp : std::uint8_t { Sum, Max, Min };
 
+template <std::size_t... I>
+std::tuple<std::vector<typename SkeletonOf<static_cast<SkeletonType>(I)>::type>...> skeletonTables(
+    std::index_sequence<I...>);
+/// A vector of each skeleton struct, in SkeletonType order.
+using SkeletonTables = decltype(skeletonTables(std::make_index_sequence<kSkeletonTypeCount>{}));
+
 /// Skeletal primitives of one sum/max/min node, in one frame, in structure-of-arrays form.
 /// Members are sorted by (skeleton type, kernel), so runs share their inner loop.
 struct PrimGroup {
@@ -48,13 +56,23 @@ struct PrimGroup {
     std::vector<AABB> boxes;               ///< support boxes (frame coordinates)
     std::vector<Kernel> kernels;
 
-    // Skeleton tables.
-    std::vector<Vec3> points;
-    std::vector<SegmentSkeleton> segments;
-    std::vector<TriangleSkeleton> triangles;
-    std::vector<PolygonSkeleton> polygons;
-    std::vector<CircleSkeleton> circles;
-    std::vector<BoxSkeleton> boxSkeletons;
+    /// One table per skeleton type (generated from the list of kinds, leaf_kinds.h).
+    SkeletonTables tables;
+    template <typename S>
+    const std::vector<S>& table() const {
+        return std::get<std::vector<S>>(tables);
+    }
+    template <typename S>
+    std::vector<S>& table() {
+        return std::get<std::vector<S>>(tables);
+    }
+    /// Appends skeleton @p s as member @p m's skeleton (its skelIndex entry).
+    template <typename S>
+    void addSkeleton(const S& s) {
+        std::vector<S>& t = table<S>();
+        skelIndex.push_back(std::uint32_t(t.size()));
+        t.push_back(s);
+    }
 
     /// Runs [begin, end) of members with the same skeleton type and kernel.
     struct Run {

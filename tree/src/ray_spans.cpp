@@ -6,7 +6,8 @@
 
 namespace blobtree {
 
-bool isPiecewisePolynomial(const Program& program) {
+bool isPiecewisePolynomial(const Program& program, SkeletonSet exact) {
+    exact = exact.intersection(kExactRaySkeletons);
     const detail::ProgramData& d = program.data();
     if (d.tapes.size() != 1) return false;
     const detail::Tape& t = *d.tapes[0];
@@ -19,10 +20,7 @@ bool isPiecewisePolynomial(const Program& program) {
     for (const detail::PrimGroup& g : t.prims) {
         if (g.op != detail::GroupOp::Sum) return false;
         for (std::size_t m = 0; m < g.size(); ++m) {
-            SkeletonType k = g.skel[m];
-            // d^2 involves sqrt(x^2 + y^2); every other skeleton is piecewise quadratic along a
-            // ray (polygons of any shape and size: their breakpoints are held in scratch vectors)
-            if (k == SkeletonType::Circle) return false;
+            if (!exact.contains(g.skel[m])) return false;
         }
         for (const Kernel& k : g.kernels) {
             if (!k.isPolynomial()) return false;
@@ -203,12 +201,14 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
         }
     };
     Real r2 = g.uCut[m] / g.invR2[m];
-    std::uint32_t si = g.skelIndex[m];
-    switch (g.skel[m]) {
-        case SkeletonType::Point: addPiece(og - g.points[si], dg, tMin, tMax, r2); break;
-        case SkeletonType::Segment: {
+    // The pieces of each skeleton on the exact allow-list (kExactRaySkeletons)
+    auto pieces = [&](const auto& sk) {
+        using S = std::decay_t<decltype(sk)>;
+        if constexpr (std::is_same_v<S, PointSkeleton>) {
+            addPiece(og - sk.center, dg, tMin, tMax, r2);
+        } else if constexpr (std::is_same_v<S, SegmentSkeleton>) {
             // Closest point: a for s < 0, b for s > 1, the line between; s is linear in t
-            const SegmentSkeleton& sg = g.segments[si];
+            const SegmentSkeleton& sg = sk;
             Vec3 e = sg.b - sg.a, wa = og - sg.a;
             Real l2 = e.squaredNorm(), de = dg.dot(e), we = wa.dot(e);
             Vec3 eh = e / std::sqrt(l2);
@@ -218,7 +218,7 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
                 if (sv < 0) addPiece(wa, dg, tMin, tMax, r2);
                 else if (sv > 1) addPiece(og - sg.b, dg, tMin, tMax, r2);
                 else addPiece(wPerp, dPerp, tMin, tMax, r2);
-                break;
+                return;
             }
             Real tA = -we / de, tB = (l2 - we) / de;  // s = 0 and s = 1
             if (de > 0) {
@@ -230,12 +230,10 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
                 addPiece(wPerp, dPerp, tB, tA, r2);
                 addPiece(wa, dg, tA, kInfinity, r2);
             }
-            break;
-        }
-        case SkeletonType::Box: {
+        } else if constexpr (std::is_same_v<S, BoxSkeleton>) {
             // Each axis is clamped below lo, above hi, or free: breakpoints where the ray
             // crosses the six planes; on each piece d^2 = |w + t dp| over the clamped axes
-            const BoxSkeleton& bx = g.boxSkeletons[si];
+            const BoxSkeleton& bx = sk;
             Real cuts[8];
             int nc = 0;
             cuts[nc++] = tMin;
@@ -266,26 +264,27 @@ void RaySpans::consider(std::uint32_t gi, std::uint32_t m) {
                 }
                 addPiece(w, dp, lo, hi, r2);
             }
-            break;
-        }
-        case SkeletonType::Triangle: {
-            const TriangleSkeleton& tr = g.triangles[si];
+        } else if constexpr (std::is_same_v<S, TriangleSkeleton>) {
+            const TriangleSkeleton& tr = sk;
             const Vec3 v[3] = {tr.a, tr.b, tr.c};
             convexPolygonPieces(v, 3, (tr.b - tr.a).cross(tr.c - tr.a).normalized(), r2);
-            break;
-        }
-        case SkeletonType::Polygon: {
-            const PolygonSkeleton& poly = g.polygons[si];
+        } else if constexpr (std::is_same_v<S, PolygonSkeleton>) {
+            const PolygonSkeleton& poly = sk;
             if (poly.convex) {
                 convexPolygonPieces(poly.vertices.data(), int(poly.vertices.size()), poly.normal, r2);
             } else {
                 nonConvexPolygonPieces(poly, og, dg, tMin, tMax, r2);
                 for (const Piece& pc : m_pieces) addPiece(pc.w, pc.dp, pc.lo, pc.hi, r2);
             }
-            break;
+        } else {
+            static_assert(!sizeof(S*), "a skeleton on the exact allow-list needs its pieces here");
         }
-        default: break;  // not reached: isPiecewisePolynomial checked the skeletons
-    }
+    };
+    std::uint32_t si = g.skelIndex[m];
+    visitSkeletonType(g.skel[m], [&](auto kind) {
+        using S = typename decltype(kind)::type;
+        if constexpr (kExactRaySkeletons.contains(skeletonTypeOf<S>)) pieces(g.table<S>()[si]);
+    });
 }
 
 void RaySpans::emitPiece(std::int64_t key, const Vec3& w, const Vec3& dp, Real lo, Real hi) {

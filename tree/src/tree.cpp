@@ -16,12 +16,6 @@ std::string fmt(Real v) {
     return s.str();
 }
 
-bool finite(const Vec3& v) { return v.allFinite(); }
-
-void requireFinite(const Vec3& v, const std::string& field) {
-    if (!finite(v)) throw InvalidArgument(field, "must be finite");
-}
-
 void validateCommon(Real radius, Real strength, const KernelSpec& kernel) {
     if (!std::isfinite(radius)) throw InvalidArgument("radius", "must be finite");
     if (!(radius > 0)) throw InvalidArgument("radius", "must be > 0, got " + fmt(radius));
@@ -29,10 +23,6 @@ void validateCommon(Real radius, Real strength, const KernelSpec& kernel) {
     if (strength == 0) throw InvalidArgument("strength", "must be non-zero");
     validateKernel(kernel);
 }
-
-/// Smallest length a skeleton feature may have near coordinates of magnitude @p mag:
-/// 2^10 ulps, below which the geometry collapses in float64.
-Real minFeature(Real mag) { return 1024 * std::numeric_limits<Real>::epsilon() * std::max(mag, Real(1e-300)); }
 
 Tree makeNode(NodeType type, decltype(Node::data) data, std::vector<Tree> children) {
     auto n = std::make_shared<Node>();
@@ -43,26 +33,6 @@ Tree makeNode(NodeType type, decltype(Node::data) data, std::vector<Tree> childr
 }
 
 Tree makePrimitive(Primitive p) { return makeNode(NodeType::Primitive, std::move(p), {}); }
-
-/// 2D segment intersection test for the simple-polygon check (closed segments).
-bool segmentsIntersect2(const Vec2& p1, const Vec2& p2, const Vec2& q1, const Vec2& q2) {
-    auto orient = [](const Vec2& a, const Vec2& b, const Vec2& c) {
-        Real v = differenceOfProducts(b.x() - a.x(), c.y() - a.y(), b.y() - a.y(), c.x() - a.x());
-        return (v > 0) - (v < 0);
-    };
-    auto onSeg = [](const Vec2& a, const Vec2& b, const Vec2& c) {
-        return std::min(a.x(), b.x()) <= c.x() && c.x() <= std::max(a.x(), b.x()) &&
-               std::min(a.y(), b.y()) <= c.y() && c.y() <= std::max(a.y(), b.y());
-    };
-    int o1 = orient(p1, p2, q1), o2 = orient(p1, p2, q2), o3 = orient(q1, q2, p1),
-        o4 = orient(q1, q2, p2);
-    if (o1 != o2 && o3 != o4) return true;
-    if (o1 == 0 && onSeg(p1, p2, q1)) return true;
-    if (o2 == 0 && onSeg(p1, p2, q2)) return true;
-    if (o3 == 0 && onSeg(q1, q2, p1)) return true;
-    if (o4 == 0 && onSeg(q1, q2, p2)) return true;
-    return false;
-}
 
 }  // namespace
 
@@ -151,187 +121,20 @@ void validateAffine(const Affine& m, const std::string& field) {
         throw InvalidArgument(field, "is singular (determinant " + fmt(det) + ")");
 }
 
-void validateShape(const ImplicitShape& s) {
-    auto positive = [](Real v, const char* field) {
-        if (!std::isfinite(v) || !(v > 0))
-            throw InvalidArgument(field, std::string("must be finite and > 0, got ") + fmt(v));
-    };
-    auto exponentIn = [](Real v, Real lo, Real hi, bool openLo, const std::string& field) {
-        bool ok = std::isfinite(v) && (openLo ? v > lo : v >= lo) && v <= hi;
-        if (!ok)
-            throw InvalidArgument(field, "must be in " + std::string(openLo ? "(" : "[") +
-                                             fmt(lo) + ", " + fmt(hi) + "], got " + fmt(v));
-    };
-    switch (s.type) {
-        case ShapeType::Sphere:
-            requireFinite(s.center, "center");
-            positive(s.radius, "radius");
-            break;
-        case ShapeType::Cube:
-            requireFinite(s.lo, "min");
-            requireFinite(s.hi, "max");
-            if (!(s.lo.array() < s.hi.array()).all())
-                throw InvalidArgument("max", "must exceed min on every axis");
-            break;
-        case ShapeType::Torus:
-            positive(s.major, "major");
-            positive(s.minor, "minor");
-            break;
-        case ShapeType::Cylinder: positive(s.radius, "radius"); break;
-        case ShapeType::Paraboloid:
-        case ShapeType::Hyperboloid: break;
-        case ShapeType::Quadric: {
-            bool any = false;
-            for (int i = 0; i < 10; ++i) {
-                if (!std::isfinite(s.coefficients[i]))
-                    throw InvalidArgument("coefficients[" + std::to_string(i) + "]",
-                                          "must be finite");
-                if (i < 9 && s.coefficients[i] != 0) any = true;
-            }
-            if (!any) throw InvalidArgument("coefficients", "are constant (no surface)");
-            break;
-        }
-        case ShapeType::Superellipsoid:
-            for (int i = 0; i < 2; ++i)
-                exponentIn(s.exponents[i], 0.01, 100, false,
-                           "exponents[" + std::to_string(i) + "]");
-            break;
-        case ShapeType::Supertoroid:
-            positive(s.major, "major");
-            positive(s.minor, "minor");
-            for (int i = 0; i < 2; ++i)
-                exponentIn(s.exponents[i], 0.01, 100, false,
-                           "exponents[" + std::to_string(i) + "]");
-            break;
-        case ShapeType::Ratioquadric:
-            for (int i = 0; i < 3; ++i)
-                exponentIn(s.exponents[i], 0, 1, true, "exponents[" + std::to_string(i) + "]");
-            break;
-        case ShapeType::Polynomial: {
-            if (s.terms.empty()) throw InvalidArgument("terms", "must not be empty");
-            bool nonConstant = false;
-            for (std::size_t i = 0; i < s.terms.size(); ++i) {
-                const PolynomialTerm& t = s.terms[i];
-                std::string f = "terms[" + std::to_string(i) + "]";
-                if (!std::isfinite(t.c)) throw InvalidArgument(f, "coefficient must be finite");
-                if (t.i < 0 || t.j < 0 || t.k < 0)
-                    throw InvalidArgument(f, "powers must be non-negative integers");
-                if (t.i + t.j + t.k > 64)
-                    throw InvalidArgument(f, "total degree must be at most 64");
-                if (t.c != 0 && t.i + t.j + t.k > 0) nonConstant = true;
-            }
-            if (!nonConstant) throw InvalidArgument("terms", "are constant (no surface)");
-            break;
-        }
-    }
-}
+void validateShape(const ImplicitShape& s) { s.validate(); }
 
 // ---------------------------------------------------------------------------------------------
 // Builders
 
 Tree primitive(const Primitive& p) {
     validateCommon(p.radius, p.strength, p.kernel);
-    switch (p.skeletonType()) {
-        case SkeletonType::Point: requireFinite(std::get<PointSkeleton>(p.skeleton).center, "center"); break;
-        case SkeletonType::Segment: {
-            const SegmentSkeleton& s = std::get<SegmentSkeleton>(p.skeleton);
-            requireFinite(s.a, "a");
-            requireFinite(s.b, "b");
-            Real mag = std::max(s.a.cwiseAbs().maxCoeff(), s.b.cwiseAbs().maxCoeff());
-            if ((s.b - s.a).norm() <= minFeature(mag))
-                throw InvalidArgument("b", "segment has zero length");
-            break;
-        }
-        case SkeletonType::Triangle: {
-            const TriangleSkeleton& t = std::get<TriangleSkeleton>(p.skeleton);
-            requireFinite(t.a, "vertices[0]");
-            requireFinite(t.b, "vertices[1]");
-            requireFinite(t.c, "vertices[2]");
-            Vec3 e0 = t.b - t.a, e1 = t.c - t.a, e2 = t.c - t.b;
-            Real longest = std::max({e0.norm(), e1.norm(), e2.norm()});
-            Real mag = std::max({t.a.cwiseAbs().maxCoeff(), t.b.cwiseAbs().maxCoeff(),
-                                 t.c.cwiseAbs().maxCoeff()});
-            // Degenerate if the smallest height is below the representable feature size.
-            Real area2 = e0.cross(e1).norm();
-            if (!(longest > minFeature(mag)) || !(area2 / longest > minFeature(std::max(mag, longest))))
-                throw InvalidArgument("vertices", "triangle is degenerate (collinear vertices)");
-            break;
-        }
-        case SkeletonType::Polygon: {
-            const PolygonSkeleton& poly = std::get<PolygonSkeleton>(p.skeleton);
-            const std::vector<Vec3>& v = poly.vertices;
-            std::size_t n = v.size();
-            if (n < 3) throw InvalidArgument("vertices", "a polygon needs at least 3 vertices");
-            Real mag = 0, size = 0;
-            for (std::size_t i = 0; i < n; ++i) {
-                requireFinite(v[i], "vertices[" + std::to_string(i) + "]");
-                mag = std::max(mag, v[i].cwiseAbs().maxCoeff());
-            }
-            for (std::size_t i = 0; i < n; ++i) size = std::max(size, (v[i] - v[0]).norm());
-            // Newell's normal gives twice the area vector.
-            Vec3 nw = Vec3::Zero();
-            for (std::size_t i = 0; i < n; ++i) nw += v[i].cross(v[(i + 1) % n]);
-            Real area2 = nw.norm();
-            if (!(size > minFeature(mag)) || !(area2 / size > minFeature(std::max(mag, size))))
-                throw InvalidArgument("vertices", "polygon is degenerate (zero area)");
-            Vec3 nrm = nw / area2;
-            for (std::size_t i = 0; i < n; ++i) {
-                Real h = std::fabs(nrm.dot(v[i] - v[0]));
-                if (h > 1e-9 * size + minFeature(mag))
-                    throw InvalidArgument("vertices[" + std::to_string(i) + "]",
-                                          "is not coplanar with the others (off by " + fmt(h) + ")");
-            }
-            for (std::size_t i = 0; i < n; ++i) {
-                if ((v[(i + 1) % n] - v[i]).norm() <= minFeature(mag))
-                    throw InvalidArgument("vertices[" + std::to_string((i + 1) % n) + "]",
-                                          "repeats the previous vertex");
-            }
-            // Simple: no two non-adjacent edges meet (in the plane's 2D frame).
-            Vec3 u = (std::fabs(nrm.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(nrm).normalized();
-            Vec3 w = nrm.cross(u);
-            std::vector<Vec2> q(n);
-            for (std::size_t i = 0; i < n; ++i) q[i] = Vec2(u.dot(v[i] - v[0]), w.dot(v[i] - v[0]));
-            if (n <= 4096) {
-                for (std::size_t i = 0; i < n; ++i)
-                    for (std::size_t j = i + 1; j < n; ++j) {
-                        if (j == i + 1 || (i == 0 && j == n - 1)) continue;
-                        if (segmentsIntersect2(q[i], q[(i + 1) % n], q[j], q[(j + 1) % n]))
-                            throw InvalidArgument("vertices", "polygon is not simple (edges " +
-                                                                  std::to_string(i) + " and " +
-                                                                  std::to_string(j) + " cross)");
-                    }
-            } else {
-                throw InvalidArgument("vertices", "a polygon may have at most 4096 vertices");
-            }
-            break;
-        }
-        case SkeletonType::Circle: {
-            const CircleSkeleton& c = std::get<CircleSkeleton>(p.skeleton);
-            requireFinite(c.center, "center");
-            requireFinite(c.normal, "normal");
-            if (!(c.normal.norm() > 0)) throw InvalidArgument("normal", "must be non-zero");
-            if (!std::isfinite(c.radius) || !(c.radius > 0))
-                throw InvalidArgument("circle_radius", "must be finite and > 0, got " + fmt(c.radius));
-            break;
-        }
-        case SkeletonType::Box: {
-            const BoxSkeleton& b = std::get<BoxSkeleton>(p.skeleton);
-            requireFinite(b.lo, "min");
-            requireFinite(b.hi, "max");
-            if (!(b.lo.array() <= b.hi.array()).all())
-                throw InvalidArgument("max", "must be >= min on every axis");
-            break;
-        }
-    }
     Primitive q = p;
-    if (q.skeletonType() == SkeletonType::Circle) {
-        // Normalise, but leave an already unit normal bit for bit as given (exact round trips)
-        CircleSkeleton& c = std::get<CircleSkeleton>(q.skeleton);
-        if (std::fabs(c.normal.squaredNorm() - 1) > 8 * kMachineEpsilon) c.normal.normalize();
-    }
-    if (q.skeletonType() == SkeletonType::Polygon) {
-        q.skeleton = PolygonSkeleton::make(std::get<PolygonSkeleton>(q.skeleton).vertices);
-    }
+    std::visit(
+        [](auto& s) {
+            s.validate();
+            s.prepare();
+        },
+        q.skeleton);
     return makePrimitive(std::move(q));
 }
 

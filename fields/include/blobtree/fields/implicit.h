@@ -5,6 +5,7 @@
 
 #include <blobtree/fields/aabb.h>
 #include <blobtree/fields/interval.h>
+#include <blobtree/fields/leaf_kinds.h>
 #include <blobtree/fields/math.h>
 
 #include <array>
@@ -13,21 +14,6 @@
 
 namespace blobtree {
 
-enum class ShapeType : std::uint8_t {
-    Sphere,
-    Cube,
-    Torus,
-    Cylinder,
-    Paraboloid,
-    Hyperboloid,
-    Quadric,
-    Superellipsoid,
-    Supertoroid,
-    Ratioquadric,
-    Polynomial
-};
-
-const char* shapeName(ShapeType t);
 
 /// One term c x^i y^j z^k of a polynomial.
 struct PolynomialTerm {
@@ -94,6 +80,46 @@ struct ImplicitShape {
     static ImplicitShape supertoroid(Real major, Real minor, Real e1, Real e2);
     static ImplicitShape ratioquadric(Real p, Real q, Real r);
     static ImplicitShape polynomial(std::vector<PolynomialTerm> terms);
+
+    /// Visits the parameters of @p s's type in the scene format's names and order, for the
+    /// scene reader (Self non-const: v fills them) and writer (Self const: v writes them):
+    /// v.point(name, p); v.number(name, x); v.numbers(name, first, count) (an array of count
+    /// numbers); v.terms(name, terms). The list of shape types and their names is in
+    /// leaf_kinds.h.
+    template <typename Self, typename V>
+    static void parameters(Self& s, V& v) {
+        switch (s.type) {
+            case ShapeType::Sphere:
+                v.point("center", s.center);
+                v.number("radius", s.radius);
+                return;
+            case ShapeType::Cube:
+                v.point("min", s.lo);
+                v.point("max", s.hi);
+                return;
+            case ShapeType::Torus:
+                v.number("major", s.major);
+                v.number("minor", s.minor);
+                return;
+            case ShapeType::Cylinder: v.number("radius", s.radius); return;
+            case ShapeType::Paraboloid:
+            case ShapeType::Hyperboloid: return;
+            case ShapeType::Quadric: v.numbers("coefficients", s.coefficients.data(), 10); return;
+            case ShapeType::Superellipsoid: v.numbers("exponents", s.exponents.data(), 2); return;
+            case ShapeType::Supertoroid:
+                v.number("major", s.major);
+                v.number("minor", s.minor);
+                v.numbers("exponents", s.exponents.data(), 2);
+                return;
+            case ShapeType::Ratioquadric: v.numbers("exponents", s.exponents.data(), 3); return;
+            case ShapeType::Polynomial: v.terms("terms", s.terms); return;
+        }
+    }
+    /// Throws InvalidArgument naming the offending parameter: radius, major, minor > 0 and
+    /// finite; cube min < max on every axis; quadric coefficients finite and not all constant;
+    /// superquadric exponents in (0.01, 100]; ratioquadric exponents in (0, 1]; polynomial
+    /// terms non-empty, finite, powers >= 0, total degree <= 64, not constant.
+    void validate() const;
 
     /// F(p).
     Real value(const Vec3& p) const;

@@ -15,22 +15,33 @@
 /// by distance(), for every point of the box; for an empty or unbounded box it is [0, +inf].
 /// On the medial axis (points with several closest points) closestPoint returns one of them,
 /// deterministically, and distanceGradient the direction from it.
+///
+/// Every skeleton also describes its scene parameters and checks them:
+///   template <typename Self, typename V> static void parameters(Self& s, V& v);
+///       visits the parameters in the scene format's names and order, for the scene reader
+///       (Self non-const: v fills them) and writer (Self const: v writes them):
+///       v.point(name, p); v.points(name, {&p0, &p1, ...}) (a fixed number of points, one array);
+///       v.pointList(name, vector, minCount); v.number(name, x)
+///   void validate() const;   // throws InvalidArgument naming the offending parameter
+///   void prepare();          // computes derived members from the parameters (after validate)
+/// The list of skeletons, their enum and their scene names are in leaf_kinds.h.
 
 #include <blobtree/fields/aabb.h>
+#include <blobtree/fields/error.h>
 #include <blobtree/fields/interval.h>
+#include <blobtree/fields/leaf_kinds.h>
 #include <blobtree/fields/math.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <type_traits>
+#include <utility>
+#include <variant>
 #include <vector>
 
 namespace blobtree {
-
-enum class SkeletonType : std::uint8_t { Point, Segment, Triangle, Polygon, Circle, Box };
-
-/// Scene name of a skeleton type ("point", "segment", "triangle", "polygon", "circle", "box").
-const char* skeletonName(SkeletonType t);
 
 namespace detail {
 /// Conservative distance range over a box for a 1-Lipschitz distance function @p dist:
@@ -77,6 +88,13 @@ inline Real segmentDistanceSquared(const Vec3& a, const Vec3& b, const Vec3& p, 
 struct PointSkeleton {
     Vec3 center;
 
+    template <typename Self, typename V>
+    static void parameters(Self& s, V& v) {
+        v.point("center", s.center);
+    }
+    void validate() const;
+    void prepare() {}
+
     Real distanceSquared(const Vec3& p, Vec3& closest) const {
         closest = center;
         return (p - center).squaredNorm();
@@ -92,6 +110,15 @@ struct PointSkeleton {
 /// The closed segment from a to b.
 struct SegmentSkeleton {
     Vec3 a, b;
+
+    template <typename Self, typename V>
+    static void parameters(Self& s, V& v) {
+        v.point("a", s.a);
+        v.point("b", s.b);
+    }
+    /// Also refuses a segment shorter than 2^10 ulps of its coordinates.
+    void validate() const;
+    void prepare() {}
 
     Real distanceSquared(const Vec3& p, Vec3& closest) const {
         return detail::segmentDistanceSquared(a, b, p, closest);
@@ -114,6 +141,14 @@ struct SegmentSkeleton {
 /// edges.
 struct TriangleSkeleton {
     Vec3 a, b, c;
+
+    template <typename Self, typename V>
+    static void parameters(Self& s, V& v) {
+        v.points("vertices", {&s.a, &s.b, &s.c});
+    }
+    /// Also refuses collinear vertices (a height below 2^10 ulps of the coordinates).
+    void validate() const;
+    void prepare() {}
 
     /// Ericson, Real-Time Collision Detection (2005), 5.1.5 "Closest point on triangle to
     /// point": Voronoi regions of the vertices and edges tested by barycentric sign tests.
@@ -214,6 +249,16 @@ struct PolygonSkeleton {
     /// and @c convex is true if every turn is to the same side.
     static PolygonSkeleton make(std::vector<Vec3> vertices);
 
+    template <typename Self, typename V>
+    static void parameters(Self& s, V& v) {
+        v.pointList("vertices", s.vertices, 3);
+    }
+    /// Refuses fewer than 3 or more than 4096 vertices, zero area, vertices off the plane,
+    /// repeated vertices and crossing edges (not simple).
+    void validate() const;
+    /// The plane frame and convexity, as make().
+    void prepare() { *this = make(std::move(vertices)); }
+
     Real distanceSquared(const Vec3& p, Vec3& closest) const;
     Real distance(const Vec3& p) const {
         Vec3 q;
@@ -238,6 +283,16 @@ struct CircleSkeleton {
     Vec3 center;
     Vec3 normal = Vec3::UnitZ();  ///< unit
     Real radius = 1;
+
+    template <typename Self, typename V>
+    static void parameters(Self& s, V& v) {
+        v.point("center", s.center);
+        v.point("normal", s.normal);
+        v.number("circle_radius", s.radius);
+    }
+    void validate() const;
+    /// Normalises the normal, leaving an already unit one bit for bit as given.
+    void prepare();
 
     /// On the axis every point of the circle is closest; the one returned is
     /// center + radius * b1, b1 from detail::orthonormalBasis(normal).
@@ -278,6 +333,14 @@ struct CircleSkeleton {
 struct BoxSkeleton {
     Vec3 lo, hi;
 
+    template <typename Self, typename V>
+    static void parameters(Self& s, V& v) {
+        v.point("min", s.lo);
+        v.point("max", s.hi);
+    }
+    void validate() const;
+    void prepare() {}
+
     Real distanceSquared(const Vec3& p, Vec3& closest) const {
         closest = p.cwiseMax(lo).cwiseMin(hi);
         return (p - closest).squaredNorm();
@@ -289,5 +352,107 @@ struct BoxSkeleton {
     /// [box-box distance, max over the corners of the query box].
     Interval distanceRange(const AABB& box) const;
 };
+
+// ---------------------------------------------------------------------------------------------
+// The kinds as types, generated from BLOBTREE_SKELETON_KINDS
+
+/// The skeleton struct of a SkeletonType.
+template <SkeletonType T>
+struct SkeletonOf;
+#define BLOBTREE_SKELETON_OF_(E, S, N) \
+    template <>                        \
+    struct SkeletonOf<SkeletonType::E> { using type = S; };
+BLOBTREE_SKELETON_KINDS(BLOBTREE_SKELETON_OF_)
+#undef BLOBTREE_SKELETON_OF_
+
+namespace detail {
+template <std::size_t... I>
+std::variant<typename SkeletonOf<static_cast<SkeletonType>(I)>::type...> skeletonVariant(
+    std::index_sequence<I...>);
+template <typename S, typename Variant>
+struct VariantIndex;
+template <typename S, typename... T>
+struct VariantIndex<S, std::variant<T...>> {
+    static constexpr std::size_t index() {
+        std::size_t i = 0;
+        bool found = false;
+        ((found = found || std::is_same_v<S, T>, i += found ? 0 : 1), ...);
+        return i;
+    }
+};
+[[noreturn]] inline void unknownKind() { std::abort(); }
+}  // namespace detail
+
+/// Any skeleton; its index is its SkeletonType.
+using Skeleton = decltype(detail::skeletonVariant(std::make_index_sequence<kSkeletonTypeCount>{}));
+
+/// The SkeletonType of a skeleton struct.
+template <typename S>
+constexpr SkeletonType skeletonTypeOf = static_cast<SkeletonType>(detail::VariantIndex<S, Skeleton>::index());
+
+/// The one dispatch over skeleton types: f(KindTag<S>{}) for the struct S of @p t.
+template <typename F>
+decltype(auto) visitSkeletonType(SkeletonType t, F&& f) {
+    switch (t) {
+#define BLOBTREE_VISIT_SKELETON_(E, S, N) \
+    case SkeletonType::E: return f(KindTag<S>{});
+        BLOBTREE_SKELETON_KINDS(BLOBTREE_VISIT_SKELETON_)
+#undef BLOBTREE_VISIT_SKELETON_
+    }
+    detail::unknownKind();
+}
+
+/// A set of skeleton types.
+class SkeletonSet {
+public:
+    constexpr SkeletonSet() = default;
+    template <typename... T>
+    static constexpr SkeletonSet of(T... types) {
+        SkeletonSet s;
+        ((s.m_bits |= bit(types)), ...);
+        return s;
+    }
+    /// Every skeleton type.
+    static constexpr SkeletonSet all() {
+        SkeletonSet s;
+        s.m_bits = kSkeletonTypeCount == 64 ? ~std::uint64_t(0)
+                                            : (std::uint64_t(1) << kSkeletonTypeCount) - 1;
+        return s;
+    }
+    constexpr bool contains(SkeletonType t) const { return (m_bits & bit(t)) != 0; }
+    constexpr SkeletonSet without(SkeletonType t) const {
+        SkeletonSet s = *this;
+        s.m_bits &= ~bit(t);
+        return s;
+    }
+    constexpr SkeletonSet intersection(SkeletonSet o) const {
+        SkeletonSet s = *this;
+        s.m_bits &= o.m_bits;
+        return s;
+    }
+    constexpr bool operator==(SkeletonSet o) const { return m_bits == o.m_bits; }
+
+private:
+    static_assert(kSkeletonTypeCount <= 64);
+    static constexpr std::uint64_t bit(SkeletonType t) {
+        return std::uint64_t(1) << static_cast<unsigned>(t);
+    }
+    std::uint64_t m_bits = 0;
+};
+
+/// Bytes a skeleton holds on the heap beyond its own size (a polygon's vertices).
+template <typename S>
+std::size_t heapBytes(const S&) {
+    return 0;
+}
+inline std::size_t heapBytes(const PolygonSkeleton& p) { return p.vertices.size() * sizeof(Vec3); }
+
+/// Calls f(KindTag<S>{}) for every skeleton struct S, in SkeletonType order.
+template <typename F>
+void forEachSkeletonType(F&& f) {
+#define BLOBTREE_EACH_SKELETON_(E, S, N) f(KindTag<S>{});
+    BLOBTREE_SKELETON_KINDS(BLOBTREE_EACH_SKELETON_)
+#undef BLOBTREE_EACH_SKELETON_
+}
 
 }  // namespace blobtree

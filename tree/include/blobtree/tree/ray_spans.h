@@ -47,10 +47,18 @@ struct PolynomialSpan {
     Real errorBound() const { return gamma(8 * degree + 2 * active + 8) * magnitude; }
 };
 
-/// True if the exact path applies: the program is a sum (through transforms) of point, segment,
-/// box, triangle and polygon (convex or not, any number of vertices) primitives with polynomial
+/// The exact ray path's allow-list: the skeletons whose squared distance along a ray is
+/// piecewise quadratic, with their pieces in RaySpans (polygons convex or not, of any number of
+/// vertices). A skeleton that is not on it takes the generic, bracketed path; the circle does
+/// (its d^2 involves sqrt(x^2 + y^2)).
+constexpr SkeletonSet kExactRaySkeletons =
+    SkeletonSet::of(SkeletonType::Point, SkeletonType::Segment, SkeletonType::Triangle,
+                    SkeletonType::Polygon, SkeletonType::Box);
+
+/// True if the exact path applies: the program is a sum (through transforms) of primitives
+/// whose skeletons are in @p exact (itself limited to kExactRaySkeletons) with polynomial
 /// kernels, and no other node.
-bool isPiecewisePolynomial(const Program& program);
+bool isPiecewisePolynomial(const Program& program, SkeletonSet exact = kExactRaySkeletons);
 
 /// Spans of a ray, front to back. Holds per-thread scratch; reuse it across rays.
 ///

@@ -27,9 +27,6 @@ enum class NodeType : std::uint8_t { Primitive, Implicit, Sum, Max, Min, Differe
 /// leaves: "primitive", "implicit").
 const char* nodeTypeName(NodeType t);
 
-using Skeleton = std::variant<PointSkeleton, SegmentSkeleton, TriangleSkeleton, PolygonSkeleton,
-                              CircleSkeleton, BoxSkeleton>;
-
 /// A skeletal primitive: field strength * K(d(p) / radius).
 struct Primitive {
     Skeleton skeleton;
