@@ -72,6 +72,19 @@ inline void orthonormalBasis(const Vec3& n, Vec3& b1, Vec3& b2) {
     b2 = Vec3(b, sign + n.y() * n.y() * a, -n.y());
 }
 
+/// |p - q| and q for the closest point q, from a skeleton's distanceSquared(p, q).
+template <typename S>
+Real distanceVia(const S& s, const Vec3& p) {
+    Vec3 q;
+    return std::sqrt(s.distanceSquared(p, q));
+}
+template <typename S>
+Vec3 closestPointVia(const S& s, const Vec3& p) {
+    Vec3 q;
+    s.distanceSquared(p, q);
+    return q;
+}
+
 /// Squared distance from @p p to the closed segment [a, b] and the closest point; a
 /// zero-length segment is the point a. The closest point is the lerp (1 - t) a + t b, exact at
 /// the end points.
@@ -123,15 +136,8 @@ struct SegmentSkeleton {
     Real distanceSquared(const Vec3& p, Vec3& closest) const {
         return detail::segmentDistanceSquared(a, b, p, closest);
     }
-    Real distance(const Vec3& p) const {
-        Vec3 q;
-        return std::sqrt(distanceSquared(p, q));
-    }
-    Vec3 closestPoint(const Vec3& p) const {
-        Vec3 q;
-        distanceSquared(p, q);
-        return q;
-    }
+    Real distance(const Vec3& p) const { return detail::distanceVia(*this, p); }
+    Vec3 closestPoint(const Vec3& p) const { return detail::closestPointVia(*this, p); }
     Vec3 distanceGradient(const Vec3& p) const;
     AABB bounds() const;
     Interval distanceRange(const AABB& box) const;
@@ -218,15 +224,8 @@ struct TriangleSkeleton {
         }
         return boundaryDistanceSquared(p, closest);
     }
-    Real distance(const Vec3& p) const {
-        Vec3 q;
-        return std::sqrt(distanceSquared(p, q));
-    }
-    Vec3 closestPoint(const Vec3& p) const {
-        Vec3 q;
-        distanceSquared(p, q);
-        return q;
-    }
+    Real distance(const Vec3& p) const { return detail::distanceVia(*this, p); }
+    Vec3 closestPoint(const Vec3& p) const { return detail::closestPointVia(*this, p); }
     Vec3 distanceGradient(const Vec3& p) const;
     AABB bounds() const;
     /// [max(box-to-bounds distance, box-to-plane distance, Lipschitz bound), max over corners].
@@ -260,15 +259,8 @@ struct PolygonSkeleton {
     void prepare() { *this = make(std::move(vertices)); }
 
     Real distanceSquared(const Vec3& p, Vec3& closest) const;
-    Real distance(const Vec3& p) const {
-        Vec3 q;
-        return std::sqrt(distanceSquared(p, q));
-    }
-    Vec3 closestPoint(const Vec3& p) const {
-        Vec3 q;
-        distanceSquared(p, q);
-        return q;
-    }
+    Real distance(const Vec3& p) const { return detail::distanceVia(*this, p); }
+    Vec3 closestPoint(const Vec3& p) const { return detail::closestPointVia(*this, p); }
     Vec3 distanceGradient(const Vec3& p) const;
     AABB bounds() const;
     /// Corner maximum if convex, Lipschitz bound otherwise; lower end from the bounds and the
@@ -314,15 +306,8 @@ struct CircleSkeleton {
         closest = center + radius * dir;
         return (p - closest).squaredNorm();
     }
-    Real distance(const Vec3& p) const {
-        Vec3 q;
-        return std::sqrt(distanceSquared(p, q));
-    }
-    Vec3 closestPoint(const Vec3& p) const {
-        Vec3 q;
-        distanceSquared(p, q);
-        return q;
-    }
+    Real distance(const Vec3& p) const { return detail::distanceVia(*this, p); }
+    Vec3 closestPoint(const Vec3& p) const { return detail::closestPointVia(*this, p); }
     Vec3 distanceGradient(const Vec3& p) const;
     /// Exact box of the circle (half extent radius * sqrt(1 - n_i^2) on axis i), rounded out.
     AABB bounds() const;
