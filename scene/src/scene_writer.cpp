@@ -3,9 +3,9 @@
 #include <blobtree/scene/scene.h>
 
 #include <algorithm>
-#include <array>
 #include <charconv>
 #include <cmath>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <unordered_map>
@@ -33,21 +33,74 @@ void appendNumber(std::string& out, Real v) {
 
 void appendString(std::string& out, const std::string& s) { out += nlohmann::json(s).dump(); }
 
-template <typename Container>
-void appendNumbers(std::string& out, const Container& values) {
+void appendNumbers(std::string& out, const Real* values, std::size_t count) {
     out += '[';
-    bool first = true;
-    for (Real v : values) {
-        if (!first) out += ", ";
-        first = false;
-        appendNumber(out, v);
+    for (std::size_t i = 0; i < count; ++i) {
+        if (i) out += ", ";
+        appendNumber(out, values[i]);
     }
     out += ']';
 }
 
-void appendVec3(std::string& out, const Vec3& v) {
-    appendNumbers(out, std::array<Real, 3>{v[0], v[1], v[2]});
-}
+void appendVec3(std::string& out, const Vec3& v) { appendNumbers(out, v.data(), 3); }
+
+/// Writes members after the first of an object on one line: ", "KEY": VALUE". As a
+/// parameters() visitor it writes a leaf's parameters in the scene format's names and order.
+struct ParameterWriter {
+    std::string& out;
+
+    void key(const char* name) {
+        out += ", \"";
+        out += name;
+        out += "\": ";
+    }
+    void point(const char* name, const Vec3& p) {
+        key(name);
+        appendVec3(out, p);
+    }
+    void points(const char* name, std::initializer_list<const Vec3*> ps) {
+        key(name);
+        appendPoints(ps.size(), [&](std::size_t i) -> const Vec3& { return *ps.begin()[i]; });
+    }
+    void pointList(const char* name, const std::vector<Vec3>& ps, std::size_t /*minCount*/) {
+        key(name);
+        appendPoints(ps.size(), [&](std::size_t i) -> const Vec3& { return ps[i]; });
+    }
+    void number(const char* name, Real x) {
+        key(name);
+        appendNumber(out, x);
+    }
+    void numbers(const char* name, const Real* first, std::size_t count) {
+        key(name);
+        appendNumbers(out, first, count);
+    }
+    /// Terms [c, i, j, k], the powers as integers.
+    void terms(const char* name, const std::vector<PolynomialTerm>& ts) {
+        key(name);
+        out += '[';
+        for (std::size_t i = 0; i < ts.size(); ++i) {
+            const PolynomialTerm& t = ts[i];
+            if (i) out += ", ";
+            out += '[';
+            appendNumber(out, t.c);
+            out += ", " + std::to_string(t.i) + ", " + std::to_string(t.j) + ", " +
+                   std::to_string(t.k) + ']';
+        }
+        out += ']';
+    }
+
+  private:
+    /// [p0, p1, ...] for the @p count points get(0), get(1), ...
+    template <typename Get>
+    void appendPoints(std::size_t count, Get get) {
+        out += '[';
+        for (std::size_t i = 0; i < count; ++i) {
+            if (i) out += ", ";
+            appendVec3(out, get(i));
+        }
+        out += ']';
+    }
+};
 
 /// True if @p s can be written as a JSON string (valid UTF-8).
 bool writableName(const std::string& s) {
@@ -201,20 +254,8 @@ class SceneWriter {
         m_out.append(static_cast<std::size_t>(2 * depth), ' ');
     }
 
-    /// Appends ", "KEY": ", the start of a member after the first.
-    void appendKey(const char* key) {
-        m_out += ", \"";
-        m_out += key;
-        m_out += "\": ";
-    }
-    void numberField(const char* key, Real v) {
-        appendKey(key);
-        appendNumber(m_out, v);
-    }
-    void vec3Field(const char* key, const Vec3& v) {
-        appendKey(key);
-        appendVec3(m_out, v);
-    }
+    void numberField(const char* key, Real v) { ParameterWriter{m_out}.number(key, v); }
+    void vec3Field(const char* key, const Vec3& v) { ParameterWriter{m_out}.point(key, v); }
 
     void writeRef(const Node* n) {
         m_out += "{\"type\": \"ref\", \"name\": ";
@@ -235,100 +276,23 @@ class SceneWriter {
         }
     }
 
-    void writePoints(const std::vector<Vec3>& points) {
-        m_out += '[';
-        for (std::size_t i = 0; i < points.size(); ++i) {
-            if (i) m_out += ", ";
-            appendVec3(m_out, points[i]);
-        }
-        m_out += ']';
-    }
-
     void writePrimitive(const Primitive& p) {
         m_out += "{\"type\": \"";
-        m_out += sceneSkeletonName(p.skeletonType());
+        m_out += skeletonName(p.skeletonType());
         m_out += '"';
-        std::visit(
-            [&](const auto& s) {
-                using S = std::decay_t<decltype(s)>;
-                if constexpr (std::is_same_v<S, PointSkeleton>) {
-                    vec3Field("center", s.center);
-                } else if constexpr (std::is_same_v<S, SegmentSkeleton>) {
-                    vec3Field("a", s.a);
-                    vec3Field("b", s.b);
-                } else if constexpr (std::is_same_v<S, TriangleSkeleton>) {
-                    appendKey("vertices");
-                    writePoints({s.a, s.b, s.c});
-                } else if constexpr (std::is_same_v<S, PolygonSkeleton>) {
-                    appendKey("vertices");
-                    writePoints(s.vertices);
-                } else if constexpr (std::is_same_v<S, CircleSkeleton>) {
-                    vec3Field("center", s.center);
-                    vec3Field("normal", s.normal);
-                    numberField("circle_radius", s.radius);
-                } else if constexpr (std::is_same_v<S, BoxSkeleton>) {
-                    vec3Field("min", s.lo);
-                    vec3Field("max", s.hi);
-                }
-            },
-            p.skeleton);
+        ParameterWriter fields{m_out};
+        std::visit([&](const auto& s) { std::decay_t<decltype(s)>::parameters(s, fields); },
+                   p.skeleton);
         writeKernel(p);
         m_out += '}';
     }
 
     void writeShape(const ImplicitShape& s) {
         m_out += "{\"type\": \"";
-        m_out += sceneShapeName(s.type);
+        m_out += shapeName(s.type);
         m_out += '"';
-        switch (s.type) {
-            case ShapeType::Sphere:
-                vec3Field("center", s.center);
-                numberField("radius", s.radius);
-                break;
-            case ShapeType::Cube:
-                vec3Field("min", s.lo);
-                vec3Field("max", s.hi);
-                break;
-            case ShapeType::Torus:
-                numberField("major", s.major);
-                numberField("minor", s.minor);
-                break;
-            case ShapeType::Cylinder:
-                numberField("radius", s.radius);
-                break;
-            case ShapeType::Paraboloid:
-            case ShapeType::Hyperboloid:
-                break;
-            case ShapeType::Quadric:
-                appendKey("coefficients");
-                appendNumbers(m_out, s.coefficients);
-                break;
-            case ShapeType::Superellipsoid:
-                appendKey("exponents");
-                appendNumbers(m_out, std::array<Real, 2>{s.exponents[0], s.exponents[1]});
-                break;
-            case ShapeType::Supertoroid:
-                numberField("major", s.major);
-                numberField("minor", s.minor);
-                appendKey("exponents");
-                appendNumbers(m_out, std::array<Real, 2>{s.exponents[0], s.exponents[1]});
-                break;
-            case ShapeType::Ratioquadric:
-                vec3Field("exponents", s.exponents);
-                break;
-            case ShapeType::Polynomial:
-                m_out += ", \"terms\": [";
-                for (std::size_t i = 0; i < s.terms.size(); ++i) {
-                    const PolynomialTerm& t = s.terms[i];
-                    if (i) m_out += ", ";
-                    m_out += '[';
-                    appendNumber(m_out, t.c);
-                    m_out += ", " + std::to_string(t.i) + ", " + std::to_string(t.j) + ", " +
-                             std::to_string(t.k) + ']';
-                }
-                m_out += ']';
-                break;
-        }
+        ParameterWriter fields{m_out};
+        ImplicitShape::parameters(s, fields);
         m_out += '}';
     }
 
