@@ -35,36 +35,18 @@ const std::vector<OperatorName>& operatorNames() {
 struct KeyCollector {
     std::vector<const char*>& keys;
 
-    template <typename... Rest>
-    void point(const char* name, Rest&&...) {
+    void point(const char* name, const Vec3&) { keys.push_back(name); }
+    void points(const char* name, std::initializer_list<Vec3*>) { keys.push_back(name); }
+    void pointList(const char* name, const std::vector<Vec3>&, std::size_t) {
         keys.push_back(name);
     }
-    template <typename P>
-    void points(const char* name, std::initializer_list<P>) {
-        keys.push_back(name);
-    }
-    template <typename... Rest>
-    void pointList(const char* name, Rest&&...) {
-        keys.push_back(name);
-    }
-    template <typename... Rest>
-    void number(const char* name, Rest&&...) {
-        keys.push_back(name);
-    }
-    template <typename... Rest>
-    void numbers(const char* name, Rest&&...) {
-        keys.push_back(name);
-    }
-    template <typename... Rest>
-    void terms(const char* name, Rest&&...) {
-        keys.push_back(name);
-    }
+    void number(const char* name, Real) { keys.push_back(name); }
+    void numbers(const char* name, const Real*, std::size_t) { keys.push_back(name); }
+    void terms(const char* name, const std::vector<PolynomialTerm>&) { keys.push_back(name); }
 };
 
 NodeKind skeletonKind(SkeletonType t) {
-    NodeKind kind;
-    kind.name = skeletonName(t);
-    kind.nodeClass = NodeClass::Skeleton;
+    NodeKind kind{skeletonName(t), NodeClass::Skeleton};
     kind.skeleton = t;
     KeyCollector collect{kind.keys};
     visitSkeletonType(t, [&](auto tag) {
@@ -77,13 +59,11 @@ NodeKind skeletonKind(SkeletonType t) {
 }
 
 NodeKind shapeKind(ShapeType t) {
-    NodeKind kind;
-    kind.name = shapeName(t);
-    kind.nodeClass = NodeClass::Shape;
+    NodeKind kind{shapeName(t), NodeClass::Shape};
     kind.shape = t;
-    KeyCollector collect{kind.keys};
     ImplicitShape s;
     s.type = t;
+    KeyCollector collect{kind.keys};
     ImplicitShape::parameters(s, collect);
     return kind;
 }
@@ -95,8 +75,7 @@ std::vector<NodeKind> makeNodeKinds() {
     for (std::size_t i = 0; i < kShapeTypeCount; ++i)
         kinds.push_back(shapeKind(static_cast<ShapeType>(i)));
     for (const OperatorName& o : operatorNames()) {
-        NodeKind kind;
-        kind.name = o.name;
+        NodeKind kind{o.name, NodeClass::Operator};
         kind.op = o.op;
         kind.keys = o.keys;
         kinds.push_back(std::move(kind));

@@ -19,8 +19,10 @@ enum class NodeClass : std::uint8_t { Skeleton, Shape, Operator };
 enum class OperatorKind : std::uint8_t { Sum, Max, Min, Difference, Transform, Ref };
 
 struct NodeKind {
-    const char* name = "";  ///< the scene's "type"
-    NodeClass nodeClass = NodeClass::Operator;
+    NodeKind(const char* n, NodeClass c) : name(n), nodeClass(c) {}
+
+    const char* name;  ///< the scene's "type"
+    NodeClass nodeClass;
     SkeletonType skeleton = SkeletonType::Point;  ///< of NodeClass::Skeleton
     ShapeType shape = ShapeType::Sphere;          ///< of NodeClass::Shape
     OperatorKind op = OperatorKind::Sum;          ///< of NodeClass::Operator
