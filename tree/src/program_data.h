@@ -3,6 +3,8 @@
 
 #include <blobtree/tree/program.h>
 
+#include "opcodes.h"
+
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -91,25 +93,6 @@ struct InstGroup {
     std::vector<std::uint32_t> instances;  ///< indices into ProgramData::instances
     std::vector<AABB> boxes;
     Bvh bvh;
-};
-
-enum class Op : std::uint8_t {
-    Const,      ///< out = constant a (index into constants)
-    Prims,      ///< out = group a (PrimGroup)
-    Instances,  ///< out = group a (InstGroup)
-    Call,       ///< out = instance a (unbounded support)
-    Implicit,   ///< out = iso - F_a(frame b)
-    Add,        ///< out = a + b
-    Max,        ///< out = max(a, b) (a on ties)
-    Min,        ///< out = min(a, b) (a on ties)
-    Diff,       ///< out = min(a, 2 iso - b) (a on ties)
-    Reflect,    ///< out = 2 iso - a
-    Copy        ///< out = a
-};
-
-struct Clause {
-    Op op;
-    std::uint32_t out, a, b;
 };
 
 struct Frame {
