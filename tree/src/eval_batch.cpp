@@ -1,0 +1,141 @@
+// Batch evaluation of compiled programs: chunks of kChunk points per pass over the clauses,
+// registers in structure-of-arrays form, sum groups as vectorised member-outer loops.
+
+#include "eval_common.h"
+
+#include <algorithm>
+
+namespace blobtree::detail {
+
+namespace {
+
+/// Sum over a run of point primitives with one kernel, for a chunk of frame points:
+/// the innermost loop of sampling, written so the compiler can vectorise it.
+template <typename KernelFn>
+void accumulatePointRun(const PrimGroup& g, const PrimGroup::Run& run, const Real* __restrict qx,
+                        const Real* __restrict qy, const Real* __restrict qz, std::size_t n,
+                        Real* __restrict acc, KernelFn K) {
+    // Branch-free: u is clamped to the cut (keeping K finite) and the contribution masked, so
+    // that points outside the support add exactly 0.
+    for (std::uint32_t m = run.begin; m < run.end; ++m) {
+        const Vec3& c = g.points[g.skelIndex[m]];
+        const Real cx = c.x(), cy = c.y(), cz = c.z();
+        const Real invR2 = g.invR2[m], uCut = g.uCut[m], s = g.strength[m];
+        for (std::size_t i = 0; i < n; ++i) {
+            Real dx = qx[i] - cx, dy = qy[i] - cy, dz = qz[i] - cz;
+            Real u = (dx * dx + dy * dy + dz * dz) * invR2;
+            Real w = u < uCut ? s : Real(0);
+            acc[i] += w * K(std::min(u, uCut));
+        }
+    }
+}
+
+void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t n, Real* out) {
+    if (!g.bvh.empty() || g.op != GroupOp::Sum) {
+        for (std::size_t i = 0; i < n; ++i) out[i] = evalPrims(t, g, pts[i], nullptr);
+        return;
+    }
+    Real qx[kChunk], qy[kChunk], qz[kChunk];
+    for (std::size_t i = 0; i < n; ++i) {
+        Vec3 q = toFrame(t, g.frame, pts[i]);
+        qx[i] = q.x();
+        qy[i] = q.y();
+        qz[i] = q.z();
+        out[i] = 0;
+    }
+    for (const PrimGroup::Run& run : g.runs) {
+        const Kernel& k = g.kernels[g.kernel[run.begin]];
+        if (g.skel[run.begin] == SkeletonType::Point) {
+            if (k.type == KernelType::Wyvill) {
+                accumulatePointRun(g, run, qx, qy, qz, n, out, [](Real u) {
+                    return 1 + u * (Real(-22) / 9 + u * (Real(17) / 9 + u * (Real(-4) / 9)));
+                });
+                continue;
+            }
+            if (k.type == KernelType::Poly && k.exponent <= 4) {
+                int e = k.exponent;
+                accumulatePointRun(g, run, qx, qy, qz, n, out, [e](Real u) {
+                    Real w = 1 - u, r = w;
+                    if (e >= 2) r *= w;
+                    if (e >= 3) r *= w;
+                    if (e >= 4) r *= w;
+                    return r;
+                });
+                continue;
+            }
+            accumulatePointRun(g, run, qx, qy, qz, n, out, [&k](Real u) { return k.valueSq(u); });
+            continue;
+        }
+        // Other skeletons: distance per member and point
+        for (std::uint32_t m = run.begin; m < run.end; ++m) {
+            for (std::size_t i = 0; i < n; ++i) {
+                Vec3 c;
+                Real u = g.distanceSquared(m, Vec3(qx[i], qy[i], qz[i]), c) * g.invR2[m];
+                if (u < g.uCut[m]) out[i] += g.strength[m] * k.valueSq(u);
+            }
+        }
+    }
+}
+
+}  // namespace
+
+void batchTape(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out, EvalScratch& s) {
+    const Tape& t = *d.tapes[0];
+    Level& L = s.level(0);
+    if (L.bv.size() < std::size_t(t.registers) * kChunk) L.bv.resize(std::size_t(t.registers) * kChunk);
+    const Real twoIso = 2 * d.params.iso;
+    for (std::size_t base = 0; base < n; base += kChunk) {
+        std::size_t m = std::min(kChunk, n - base);
+        const Vec3* p = pts + base;
+        for (const Clause& c : t.clauses) {
+            Real* o = L.bv.data() + std::size_t(c.out) * kChunk;
+            const Real* a = L.bv.data() + std::size_t(c.a) * kChunk;
+            const Real* b = L.bv.data() + std::size_t(c.b) * kChunk;
+            switch (c.op) {
+                case Op::Const:
+                    for (std::size_t i = 0; i < m; ++i) o[i] = t.constants[c.a];
+                    break;
+                case Op::Prims: batchPrims(t, t.prims[c.a], p, m, o); break;
+                case Op::Instances:
+                    for (std::size_t i = 0; i < m; ++i)
+                        o[i] = evalInstGroup(d, t.instGroups[c.a], p[i], nullptr, s, 0);
+                    break;
+                case Op::Call:
+                    for (std::size_t i = 0; i < m; ++i)
+                        o[i] = evalInstance(d, (*d.instances)[c.a], p[i], nullptr, s, 0);
+                    break;
+                case Op::Implicit: {
+                    const ImplicitLeaf& leaf = t.implicits[c.a];
+                    for (std::size_t i = 0; i < m; ++i)
+                        o[i] = d.params.iso - leaf.shape.value(toFrame(t, leaf.frame, p[i]));
+                    break;
+                }
+                case Op::Add:
+                    for (std::size_t i = 0; i < m; ++i) o[i] = a[i] + b[i];
+                    break;
+                case Op::Max:
+                    for (std::size_t i = 0; i < m; ++i) o[i] = b[i] > a[i] ? b[i] : a[i];
+                    break;
+                case Op::Min:
+                    for (std::size_t i = 0; i < m; ++i) o[i] = b[i] < a[i] ? b[i] : a[i];
+                    break;
+                case Op::Diff:
+                    for (std::size_t i = 0; i < m; ++i) {
+                        Real r = twoIso - b[i];
+                        o[i] = r < a[i] ? r : a[i];
+                    }
+                    break;
+                case Op::Reflect:
+                    for (std::size_t i = 0; i < m; ++i) o[i] = twoIso - a[i];
+                    break;
+                case Op::Copy:
+                    for (std::size_t i = 0; i < m; ++i) o[i] = a[i];
+                    break;
+            }
+        }
+        const Real* r = L.bv.data() + std::size_t(t.result) * kChunk;
+        std::copy(r, r + m, out + base);
+    }
+}
+
+}  // namespace blobtree::detail

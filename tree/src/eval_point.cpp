@@ -1,0 +1,150 @@
+// Point evaluation of compiled programs: values and analytic gradients, through primitive
+// groups, implicit leaves and sub-program instances.
+
+#include "eval_common.h"
+
+namespace blobtree::detail {
+
+/// A primitive group at tape point p.
+Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
+    Vec3 q = toFrame(t, g.frame, p);
+    PointFold fold{g.op, grad != nullptr};
+    auto visit = [&](std::uint32_t m) {
+        Vec3 c;
+        Real u = g.distanceSquared(m, q, c) * g.invR2[m];
+        Real v = 0;
+        Vec3 gm = Vec3::Zero();
+        if (u < g.uCut[m]) {
+            Real dK;
+            v = g.strength[m] * g.kernels[g.kernel[m]].valueDerivativeSq(u, dK);
+            if (grad && u > 0) gm = (g.strength[m] * dK * 2 * g.invR2[m]) * (q - c);
+        }
+        fold.add(v, gm);
+    };
+    if (g.bvh.empty()) {
+        for (std::uint32_t m = 0; m < g.size(); ++m) visit(m);
+    } else {
+        g.bvh.forEachContaining(q, visit);
+    }
+    fold.finish(g.size(), g.includeZero);
+    if (grad) *grad = g.frame == 0 ? fold.ga : Vec3(t.frames[g.frame].gradientMap * fold.ga);
+    return fold.acc;
+}
+
+Real evalInstance(const ProgramData& d, const Instance& inst, const Vec3& p, Vec3* grad,
+                  EvalScratch& s, int depth) {
+    Vec3 q = inst.localFromTape.apply(p);
+    if (!grad) return evalTape(d, inst.tape, q, nullptr, s, depth + 1);
+    Vec3 gl;
+    Real v = evalTape(d, inst.tape, q, &gl, s, depth + 1);
+    *grad = inst.gradientMap * gl;
+    return v;
+}
+
+Real evalInstGroup(const ProgramData& d, const InstGroup& g, const Vec3& p, Vec3* grad,
+                   EvalScratch& s, int depth) {
+    const std::vector<Instance>& insts = *d.instances;
+    PointFold fold{g.op, grad != nullptr};
+    auto visit = [&](std::uint32_t m) {
+        const Instance& inst = insts[g.instances[m]];
+        if (!inst.box.contains(p)) return;  // exactly 0 there
+        Vec3 gm;
+        Real v = evalInstance(d, inst, p, grad ? &gm : nullptr, s, depth);
+        fold.add(v, gm);
+    };
+    if (g.bvh.empty()) {
+        for (std::uint32_t m = 0; m < g.instances.size(); ++m) visit(m);
+    } else {
+        g.bvh.forEachContaining(p, visit);
+    }
+    fold.finish(g.instances.size(), g.includeZero);
+    if (grad) *grad = fold.ga;
+    return fold.acc;
+}
+
+Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* grad,
+              EvalScratch& s, int depth) {
+    const Tape& t = *d.tapes[tape];
+    Level& L = s.level(depth);
+    if (L.v.size() < t.registers) {
+        L.v.resize(t.registers);
+        L.g.resize(t.registers);
+    }
+    Real* v = L.v.data();
+    Vec3* g = L.g.data();
+    const Real twoIso = 2 * d.params.iso;
+    bool wantG = grad != nullptr;
+    for (const Clause& c : t.clauses) {
+        switch (c.op) {
+            case Op::Const:
+                v[c.out] = t.constants[c.a];
+                if (wantG) g[c.out].setZero();
+                break;
+            case Op::Prims: v[c.out] = evalPrims(t, t.prims[c.a], p, wantG ? &g[c.out] : nullptr); break;
+            case Op::Instances:
+                v[c.out] = evalInstGroup(d, t.instGroups[c.a], p, wantG ? &g[c.out] : nullptr, s, depth);
+                break;
+            case Op::Call:
+                v[c.out] = evalInstance(d, (*d.instances)[c.a], p, wantG ? &g[c.out] : nullptr, s, depth);
+                break;
+            case Op::Implicit: {
+                const ImplicitLeaf& leaf = t.implicits[c.a];
+                Vec3 q = toFrame(t, leaf.frame, p);
+                if (wantG) {
+                    Vec3 gf;
+                    v[c.out] = d.params.iso - leaf.shape.valueAndGradient(q, gf);
+                    g[c.out] = leaf.frame == 0 ? Vec3(-gf)
+                                               : Vec3(-(t.frames[leaf.frame].gradientMap * gf));
+                } else {
+                    v[c.out] = d.params.iso - leaf.shape.value(q);
+                }
+                break;
+            }
+            case Op::Add:
+                v[c.out] = v[c.a] + v[c.b];
+                if (wantG) g[c.out] = g[c.a] + g[c.b];
+                break;
+            case Op::Max:
+                if (v[c.b] > v[c.a]) {
+                    v[c.out] = v[c.b];
+                    if (wantG) g[c.out] = g[c.b];
+                } else {
+                    v[c.out] = v[c.a];
+                    if (wantG) g[c.out] = g[c.a];
+                }
+                break;
+            case Op::Min:
+                if (v[c.b] < v[c.a]) {
+                    v[c.out] = v[c.b];
+                    if (wantG) g[c.out] = g[c.b];
+                } else {
+                    v[c.out] = v[c.a];
+                    if (wantG) g[c.out] = g[c.a];
+                }
+                break;
+            case Op::Diff: {
+                Real b = twoIso - v[c.b];
+                if (b < v[c.a]) {
+                    v[c.out] = b;
+                    if (wantG) g[c.out] = -g[c.b];
+                } else {
+                    v[c.out] = v[c.a];
+                    if (wantG) g[c.out] = g[c.a];
+                }
+                break;
+            }
+            case Op::Reflect:
+                v[c.out] = twoIso - v[c.a];
+                if (wantG) g[c.out] = -g[c.a];
+                break;
+            case Op::Copy:
+                v[c.out] = v[c.a];
+                if (wantG) g[c.out] = g[c.a];
+                break;
+        }
+    }
+    if (wantG) *grad = g[t.result];
+    return v[t.result];
+}
+
+}  // namespace blobtree::detail
