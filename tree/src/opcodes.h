@@ -10,7 +10,7 @@
 
 namespace blobtree::detail {
 
-/// Clause opcodes; kOps below describes each. Copy is the last one (kOpCount counts to it).
+/// Clause opcodes; kOps below describes each.
 enum class Op : std::uint8_t {
     Const,      ///< out = constant a (index into constants)
     Prims,      ///< out = group a (PrimGroup)
@@ -25,6 +25,7 @@ enum class Op : std::uint8_t {
     Copy        ///< out = a
 };
 
+/// Number of opcodes (Copy must stay the last enumerator).
 inline constexpr std::size_t kOpCount = std::size_t(Op::Copy) + 1;
 
 /// One tape instruction: out = op(a, b); out is a register, a and b as kOps[op] says.

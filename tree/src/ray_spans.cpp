@@ -10,11 +10,8 @@ bool isPiecewisePolynomial(const Program& program) {
     const detail::ProgramData& d = program.data();
     if (d.tapes.size() != 1) return false;
     const detail::Tape& t = *d.tapes[0];
-    for (const detail::Clause& c : t.clauses) {
-        if (c.op != detail::Op::Prims && c.op != detail::Op::Add && c.op != detail::Op::Const &&
-            c.op != detail::Op::Copy)
-            return false;
-    }
+    for (const detail::Clause& c : t.clauses)
+        if (!detail::opInfo(c.op).raySum) return false;
     int degree = 0;
     for (const detail::PrimGroup& g : t.prims) {
         if (g.op != detail::GroupOp::Sum) return false;

@@ -9,7 +9,8 @@ namespace blobtree {
 
 namespace detail {
 
-/// Removes clauses whose results are not needed and renumbers registers with reuse.
+/// Removes clauses whose results are not needed and renumbers registers with reuse. Which
+/// operands are registers comes from the opcode table (kOps).
 void compactTape(Tape& t) {
     std::size_t n = t.clauses.size();
     std::vector<char> live(n, 0);
@@ -20,15 +21,8 @@ void compactTape(Tape& t) {
         const Clause& c = t.clauses[i];
         if (!needed[c.out]) continue;
         live[i] = 1;
-        switch (c.op) {
-            case Op::Add:
-            case Op::Max:
-            case Op::Min:
-            case Op::Diff: needed[c.a] = needed[c.b] = 1; break;
-            case Op::Reflect:
-            case Op::Copy: needed[c.a] = 1; break;
-            default: break;
-        }
+        if (readsA(c.op)) needed[c.a] = 1;
+        if (readsB(c.op)) needed[c.b] = 1;
     }
     // Last use of each register, then linear-scan allocation.
     std::vector<std::size_t> lastUse(t.registers, 0);
@@ -36,15 +30,8 @@ void compactTape(Tape& t) {
         if (!live[i]) continue;
         const Clause& c = t.clauses[i];
         lastUse[c.out] = std::max(lastUse[c.out], i);
-        switch (c.op) {
-            case Op::Add:
-            case Op::Max:
-            case Op::Min:
-            case Op::Diff: lastUse[c.a] = i; lastUse[c.b] = i; break;
-            case Op::Reflect:
-            case Op::Copy: lastUse[c.a] = i; break;
-            default: break;
-        }
+        if (readsA(c.op)) lastUse[c.a] = i;
+        if (readsB(c.op)) lastUse[c.b] = i;
     }
     lastUse[t.result] = n;
     std::vector<std::uint32_t> map(t.registers, 0), freeRegs;
@@ -52,15 +39,15 @@ void compactTape(Tape& t) {
     std::vector<Clause> out;
     for (std::size_t i = 0; i < n; ++i) {
         if (!live[i]) continue;
-        Clause c = t.clauses[i];
-        bool binary = c.op == Op::Add || c.op == Op::Max || c.op == Op::Min || c.op == Op::Diff;
-        bool unary = c.op == Op::Reflect || c.op == Op::Copy;
-        if (binary || unary) c.a = map[c.a];
-        if (binary) c.b = map[c.b];
-        // Operands whose last use is here free their registers before the result is placed.
-        if ((binary || unary) && lastUse[t.clauses[i].a] == i) freeRegs.push_back(c.a);
-        if (binary && lastUse[t.clauses[i].b] == i && t.clauses[i].b != t.clauses[i].a)
-            freeRegs.push_back(c.b);
+        const Clause& old = t.clauses[i];
+        Clause c = old;
+        const bool ra = readsA(c.op), rb = readsB(c.op);
+        if (ra) c.a = map[old.a];
+        if (rb) c.b = map[old.b];
+        // Operands whose last use is here free their registers before the result is placed
+        // (once if a and b are the same register; a register b implies a register a).
+        if (ra && lastUse[old.a] == i) freeRegs.push_back(c.a);
+        if (rb && lastUse[old.b] == i && old.b != old.a) freeRegs.push_back(c.b);
         std::uint32_t r;
         if (!freeRegs.empty()) {
             r = freeRegs.back();
@@ -68,7 +55,7 @@ void compactTape(Tape& t) {
         } else {
             r = count++;
         }
-        map[t.clauses[i].out] = r;
+        map[old.out] = r;
         c.out = r;
         out.push_back(c);
     }
