@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <iomanip>
 
+#include "../../tree/src/eval_common.h"  // internal: tape layout, opcode table, compactTape
 #include "support/random_trees.h"
 
 using namespace blobtree;
@@ -227,6 +228,116 @@ TEST_CASE("central-difference steps scale with the scene", "[program][gradient]"
             Real angle = std::atan2(g.cross(c).norm(), g.dot(c));
             INFO("scale " << scale);
             CHECK(angle < 1e-8);
+        }
+    }
+}
+
+namespace {
+
+/// Clauses a compacted tape keeps in the opcode test below: the result's clause and the
+/// clauses its register operands need (r0, r1 and r2 = r0 + r1 for a; r3 for b).
+std::size_t liveClauses(detail::Op op) {
+    using detail::Op;
+    switch (op) {
+        case Op::Const:
+        case Op::Prims:
+        case Op::Instances:
+        case Op::Call:
+        case Op::Implicit: return 1;
+        case Op::Add:
+        case Op::Max:
+        case Op::Min:
+        case Op::Diff: return 5;
+        case Op::Reflect:
+        case Op::Copy: return 4;
+    }
+    return 0;
+}
+
+}  // namespace
+
+TEST_CASE("compaction keeps the clauses the opcode table's register operands read",
+          "[program][specialize]") {
+    using namespace blobtree::detail;
+    // A root tape with a primitive group, an instance group and an implicit leaf to borrow.
+    Tree shared = sum({point(Vec3(0, 0, 0), 1), point(Vec3(0.5, 0, 0), 0.8)});
+    Tree scene = sum({shared.translated(Vec3(0.3, 0, 0)), shared.translated(Vec3(-0.3, 0.2, 0)),
+                      point(Vec3(0, 0.4, 0), 0.8),
+                      implicit(ImplicitShape::sphere(Vec3(0.1, 0, 0.2), 0.6))});
+    FieldParams fp;
+    fp.iso = 0.4;
+    Program src = compile(scene, fp);
+    const ProgramData& sd = src.data();
+    const Tape& st = *sd.tapes[0];
+    REQUIRE(!st.prims.empty());
+    REQUIRE(!st.instGroups.empty());
+    REQUIRE(!st.implicits.empty());
+    REQUIRE(!sd.instances->empty());
+    auto programOf = [&](const Tape& t) {
+        auto d = std::make_shared<ProgramData>(sd);
+        d->tapes[0] = std::make_shared<const Tape>(t);
+        return Program(d);
+    };
+    RandomTrees r(5);
+    for (std::size_t k = 0; k < kOpCount; ++k) {
+        const OpInfo& info = kOps[k];
+        INFO("op " << info.name);
+        Tape t;
+        t.frames = st.frames;
+        t.prims = st.prims;
+        t.instGroups = st.instGroups;
+        t.implicits = st.implicits;
+        t.constants = {0.375};
+        t.support = st.support;
+        // Operand a reads r2 if a register, b reads r3; index operands name entry 0.
+        auto operand = [](Operand role, std::uint32_t reg) {
+            return role == Operand::Register ? reg : 0;
+        };
+        t.clauses = {{Op::Prims, 0, 0, 0},
+                     {Op::Implicit, 1, 0, 0},
+                     {Op::Add, 2, 0, 1},
+                     {Op::Instances, 3, 0, 0},
+                     {Op::Call, 4, 0, 0},
+                     {Op::Const, 5, 0, 0},
+                     {info.op, 6, operand(info.a, 2), operand(info.b, 3)},
+                     {Op::Max, 7, 4, 5}};  // dead
+        t.registers = 8;
+        t.result = 6;
+        Tape c = t;
+        compactTape(c);
+        CHECK(c.clauses.size() == liveClauses(info.op));
+        CHECK(c.registers <= t.registers);
+        for (const Clause& cl : c.clauses) {
+            CHECK(cl.out < c.registers);
+            if (readsA(cl.op)) CHECK(cl.a < c.registers);
+            if (readsB(cl.op)) CHECK(cl.b < c.registers);
+        }
+        // The result's clause is last; its index operands are kept as they were.
+        const Clause& last = c.clauses.back();
+        CHECK(last.op == info.op);
+        CHECK(last.out == c.result);
+        if (!readsA(info.op)) CHECK(last.a == t.clauses[6].a);
+        if (!readsB(info.op)) CHECK(last.b == t.clauses[6].b);
+        // The same operations on renumbered registers: bitwise the same results.
+        Program full = programOf(t), compact = programOf(c);
+        Evaluator ef(full), ec(compact);
+        std::vector<Vec3> pts;
+        for (int i = 0; i < 40; ++i) pts.push_back(r.vec(1.5));
+        std::vector<Real> bf(pts.size()), bc(pts.size());
+        ef.values(pts.data(), pts.size(), bf.data());
+        ec.values(pts.data(), pts.size(), bc.data());
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+            Vec3 gf, gc;
+            REQUIRE(ef.valueAndGradient(pts[i], gf) == ec.valueAndGradient(pts[i], gc));
+            REQUIRE(gf == gc);
+            REQUIRE(bf[i] == bc[i]);
+        }
+        for (int b = 0; b < 10; ++b) {
+            AABB box = sampleBox(r);
+            Interval i1 = ef.bound(box), i2 = ec.bound(box);
+            REQUIRE(i1.lo == i2.lo);
+            REQUIRE(i1.hi == i2.hi);
+            REQUIRE(ef.lipschitz(box) == ec.lipschitz(box));
         }
     }
 }
