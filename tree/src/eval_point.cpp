@@ -74,6 +74,11 @@ Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* gra
     Vec3* g = L.g.data();
     const Real twoIso = 2 * d.params.iso;
     bool wantG = grad != nullptr;
+    // Register out takes register r's value and gradient.
+    auto copy = [&](std::uint32_t out, std::uint32_t r) {
+        v[out] = v[r];
+        if (wantG) g[out] = g[r];
+    };
     for (const Clause& c : t.clauses) {
         switch (c.op) {
             case Op::Const:
@@ -104,32 +109,15 @@ Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* gra
                 v[c.out] = v[c.a] + v[c.b];
                 if (wantG) g[c.out] = g[c.a] + g[c.b];
                 break;
-            case Op::Max:
-                if (v[c.b] > v[c.a]) {
-                    v[c.out] = v[c.b];
-                    if (wantG) g[c.out] = g[c.b];
-                } else {
-                    v[c.out] = v[c.a];
-                    if (wantG) g[c.out] = g[c.a];
-                }
-                break;
-            case Op::Min:
-                if (v[c.b] < v[c.a]) {
-                    v[c.out] = v[c.b];
-                    if (wantG) g[c.out] = g[c.b];
-                } else {
-                    v[c.out] = v[c.a];
-                    if (wantG) g[c.out] = g[c.a];
-                }
-                break;
+            case Op::Max: copy(c.out, v[c.b] > v[c.a] ? c.b : c.a); break;
+            case Op::Min: copy(c.out, v[c.b] < v[c.a] ? c.b : c.a); break;
             case Op::Diff: {
                 Real b = twoIso - v[c.b];
                 if (b < v[c.a]) {
                     v[c.out] = b;
                     if (wantG) g[c.out] = -g[c.b];
                 } else {
-                    v[c.out] = v[c.a];
-                    if (wantG) g[c.out] = g[c.a];
+                    copy(c.out, c.a);
                 }
                 break;
             }
@@ -137,10 +125,7 @@ Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* gra
                 v[c.out] = twoIso - v[c.a];
                 if (wantG) g[c.out] = -g[c.a];
                 break;
-            case Op::Copy:
-                v[c.out] = v[c.a];
-                if (wantG) g[c.out] = g[c.a];
-                break;
+            case Op::Copy: copy(c.out, c.a); break;
         }
     }
     if (wantG) *grad = g[t.result];
