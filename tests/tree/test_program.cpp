@@ -243,13 +243,16 @@ std::size_t liveClauses(detail::Op op) {
         case Op::Prims:
         case Op::Instances:
         case Op::Call:
-        case Op::Implicit: return 1;
+        case Op::Implicit:
+            return 1;
         case Op::Add:
         case Op::Max:
         case Op::Min:
-        case Op::Diff: return 5;
+        case Op::Diff:
+            return 5;
         case Op::Reflect:
-        case Op::Copy: return 4;
+        case Op::Copy:
+            return 4;
     }
     return 0;
 }
@@ -261,9 +264,9 @@ TEST_CASE("compaction keeps the clauses the opcode table's register operands rea
     using namespace blobtree::detail;
     // A root tape with a primitive group, an instance group and an implicit leaf to borrow.
     Tree shared = sum({point(Vec3(0, 0, 0), 1), point(Vec3(0.5, 0, 0), 0.8)});
-    Tree scene = sum({shared.translated(Vec3(0.3, 0, 0)), shared.translated(Vec3(-0.3, 0.2, 0)),
-                      point(Vec3(0, 0.4, 0), 0.8),
-                      implicit(ImplicitShape::sphere(Vec3(0.1, 0, 0.2), 0.6))});
+    Tree scene =
+        sum({shared.translated(Vec3(0.3, 0, 0)), shared.translated(Vec3(-0.3, 0.2, 0)),
+             point(Vec3(0, 0.4, 0), 0.8), implicit(ImplicitShape::sphere(Vec3(0.1, 0, 0.2), 0.6))});
     FieldParams fp;
     fp.iso = 0.4;
     Program src = compile(scene, fp);

@@ -62,6 +62,8 @@ struct OpInfo {
     const char* specialise;  ///< the clause in a tape specialised to a box (specialize.cpp)
 };
 
+// One field a line: the columns read down a row.
+// clang-format off
 inline constexpr OpInfo kOps[] = {
     {Op::Const, "Const", Operand::Constant, Operand::None, true,
      "f = constants[a], g = 0",
@@ -144,6 +146,7 @@ inline constexpr OpInfo kOps[] = {
      "L(a)",
      "forwards its operand (no clause)"},
 };
+// clang-format on
 
 constexpr bool opTableIndexedByOp() {
     for (std::size_t i = 0; i < kOpCount; ++i)
