@@ -9,6 +9,8 @@ blobtree_add_module(polygonize
         src/block_select.cpp
         src/sampling.cpp
         src/marching_cubes.cpp
+        src/mc_cell.cpp
+        src/mc_vertex.cpp
         src/mesh_bvh.cpp
         src/verify.cpp
         src/atomic_file.cpp
