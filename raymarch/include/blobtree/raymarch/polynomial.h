@@ -2,12 +2,13 @@
 /// @file polynomial.h
 /// Real roots of univariate real polynomials: Horner's rule with an error bound, closed-form
 /// cubic and quartic, Laguerre's method with deflation and polishing, Sturm sequences, and a
-/// safeguarded Newton–bisection.
+/// safeguarded Newton–bisection. Plain Horner evaluation is in blobtree/fields/roots.h.
 ///
 /// A polynomial of degree n is the coefficient array c[0..n] with p(x) = sum_i c[i] x^i
 /// (lowest degree first). Root lists are sorted ascending.
 
 #include <blobtree/fields/math.h>
+#include <blobtree/fields/roots.h>
 #include <blobtree/raymarch/small_vector.h>
 
 #include <cmath>
@@ -36,23 +37,6 @@ inline HornerValue evaluatePolynomialWithBound(const Real* c, int n, Real x) {
     }
     // The bound is u (2 mu - |y|); a factor (1 + 4u) covers the rounding of mu itself
     return HornerValue{y, kMachineEpsilon * (1 + 4 * kMachineEpsilon) * (2 * mu - std::fabs(y))};
-}
-
-/// p(x) by Horner's rule.
-inline Real evaluatePolynomial(const Real* c, int n, Real x) {
-    Real y = c[n];
-    for (int i = n - 1; i >= 0; --i) y = x * y + c[i];
-    return y;
-}
-
-/// p(x) and p'(x) by Horner's rule.
-inline void evaluatePolynomialAndDerivative(const Real* c, int n, Real x, Real& p, Real& dp) {
-    p = c[n];
-    dp = 0;
-    for (int i = n - 1; i >= 0; --i) {
-        dp = x * dp + p;
-        p = x * p + c[i];
-    }
 }
 
 /// Real roots of c[0] + c[1] x + c[2] x^2 + c[3] x^3 (Cardano's formula for one real root,
