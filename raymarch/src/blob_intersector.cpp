@@ -1,3 +1,4 @@
+#include <blobtree/fields/roots.h>
 #include <blobtree/raymarch/blob_intersector.h>
 #include <blobtree/raymarch/slab.h>
 
@@ -11,49 +12,10 @@ namespace blobtree {
 
 namespace {
 
-inline Real horner(const Real* c, int n, Real x) {
-    Real v = c[n];
-    for (int i = n - 1; i >= 0; --i) v = v * x + c[i];
-    return v;
-}
-
-inline Real hornerDerivative(const Real* c, int n, Real x, Real& d) {
-    Real v = c[n];
-    d = 0;
-    for (int i = n - 1; i >= 0; --i) {
-        d = d * x + v;
-        v = v * x + c[i];
-    }
-    return v;
-}
-
 /// True if a function with values fa at a and fb at b > a has a root in (a, b] to report:
 /// a strict sign change, or a zero at b reached from non-zero.
 inline bool crossesIn(Real fa, Real fb) {
     return fb == 0 ? fa != 0 : ((fa < 0) != (fb < 0) && fa != 0);
-}
-
-/// The root of a polynomial that is monotone on [lo, hi] with a sign change there:
-/// Newton steps kept inside the bracket, bisection when a step leaves it.
-Real monotoneRoot(const Real* c, int n, Real lo, Real flo, Real hi, Real fhi) {
-    Real t = 0.5 * (lo + hi);
-    for (int it = 0; it < 200; ++it) {
-        Real d;
-        Real v = hornerDerivative(c, n, t, d);
-        if (v == 0) return t;
-        if ((v < 0) == (flo < 0)) {
-            lo = t;
-            flo = v;
-        } else {
-            hi = t;
-            fhi = v;
-        }
-        Real next = d != 0 ? t - v / d : lo;
-        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-        if (next == t || !(hi > lo) || next == lo || next == hi) break;
-        t = next;
-    }
-    return std::fabs(flo) < std::fabs(fhi) ? lo : hi;
 }
 
 /// True if the polynomial sum c[i] s^i keeps one strict sign, by more than @p slack, between
@@ -104,13 +66,15 @@ int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool fi
     crit[0] = a;
     crit[nc + 1] = b;
     int count = 0;
-    Real x0 = a, f0 = horner(c, n, a);
+    auto p = [&](Real x, Real& f, Real& df) { evaluatePolynomialAndDerivative(c, n, x, f, df); };
+    Real x0 = a, f0 = evaluatePolynomial(c, n, a);
     for (int i = 1; i <= nc + 1; ++i) {
         Real x1 = crit[i];
         if (!(x1 > x0)) continue;
-        Real f1 = horner(c, n, x1);
+        Real f1 = evaluatePolynomial(c, n, x1);
         if (crossesIn(f0, f1)) {
-            roots[count++] = f1 == 0 ? x1 : monotoneRoot(c, n, x0, f0, x1, f1);
+            // p is monotone on [x0, x1]: its root there, to the resolution of doubles
+            roots[count++] = refineRoot(x0, x1, f0, f1, p, 0);
             if (firstOnly) return count;
         }
         x0 = x1;
@@ -212,8 +176,8 @@ bool BlobIntersector::traceExact(const Ray& ray, Real t0, Real t1, Mode mode,
         for (int i = 0; i < n; ++i) {
             BlobHit h;
             Real t = span.tc + roots[i];
-            Real d;
-            hornerDerivative(span.c, span.degree, roots[i], d);
+            Real v, d;
+            evaluatePolynomialAndDerivative(span.c, span.degree, roots[i], v, d);
             h.entering = d > 0;
             // The root's error from the polynomial's rounding: the span's bound on it over the
             // slope. Polish on the field itself only where that exceeds the requested
@@ -352,36 +316,18 @@ bool BlobIntersector::traceFixed(const Ray& ray, Real t0, Real t1, BlobHit* hit)
 
 void BlobIntersector::refine(Evaluator& eval, const Ray& ray, Real lo, Real flo, Real hi, Real fhi,
                              BlobHit& hit) {
-    // Safeguarded Newton-bisection on t (pbrt's NewtonBisection): Newton steps from the
-    // analytic directional derivative, bisection whenever a step leaves the bracket.
+    // Newton steps on t from the analytic directional derivative, to tolerance * scale along
+    // the ray
     hit.entering = fhi > flo;
-    const Real dn = ray.d.norm();
-    const Real tol = m_options.tolerance * m_scale / dn;
+    const Real tol = m_options.tolerance * m_scale / ray.d.norm();
     const Real iso = m_program.params().iso;
-    Real t = flo == 0 ? lo : (fhi == 0 ? hi : lo + (hi - lo) * (flo / (flo - fhi)));
-    if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
-    for (int it = 0; it < 100 && (hi - lo) > tol; ++it) {
-        Vec3 g;
+    auto g = [&](Real t, Real& v, Real& dv) {
+        Vec3 grad;
         ++m_stats.evaluations;
-        Real v = eval.valueAndGradient(ray.at(t), g) - iso;
-        if (v == 0) {
-            lo = hi = t;
-            break;
-        }
-        if ((v < 0) == (flo < 0)) {
-            lo = t;
-            flo = v;
-        } else {
-            hi = t;
-            fhi = v;
-        }
-        Real dv = g.dot(ray.d);
-        Real next = dv != 0 ? t - v / dv : 0.5 * (lo + hi);
-        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-        if (next == t) break;
-        t = next;
-    }
-    hit.t = lo == hi ? lo : (std::fabs(flo) <= std::fabs(fhi) ? lo : hi);
+        v = eval.valueAndGradient(ray.at(t), grad) - iso;
+        dv = grad.dot(ray.d);
+    };
+    hit.t = refineRoot(lo, hi, flo, fhi, g, tol);
     hit.p = ray.at(hit.t);
 }
 

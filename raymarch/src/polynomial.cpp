@@ -617,7 +617,7 @@ int realRootsSturmT(const Real* c, int n, Real lo, Real hi, Real* roots) {
     auto refine = [&](Real a0, Real b0, Real fa, Real fb) {
         if (fb == 0) return b0;
         // Shrink a bracket spanning orders of magnitude geometrically by the sign of p,
-        // then polish with Newton-bisection
+        // then refine to the resolution of doubles
         while ((a0 > 0 && b0 > 4 * a0) || (b0 < 0 && a0 < 4 * b0)) {
             Real mid = splitPoint(a0, b0);
             Real fm = evaluatePolynomial(cc, m, mid);
@@ -630,9 +630,10 @@ int realRootsSturmT(const Real* c, int n, Real lo, Real hi, Real* roots) {
                 fb = fm;
             }
         }
-        return newtonBisection(a0, b0, fa, fb, [&](Real t, Real& f, Real& df) {
-            evaluatePolynomialAndDerivative(cc, m, t, f, df);
-        });
+        return refineRoot(
+            a0, b0, fa, fb,
+            [&](Real t, Real& f, Real& df) { evaluatePolynomialAndDerivative(cc, m, t, f, df); },
+            0);
     };
     // Roots come out ascending; one that is numerically the same root as the previous (p is
     // zero within rounding between them: noise-level sign changes near a multiple root) is

@@ -405,7 +405,7 @@ void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tM
             if (inA == inB && (monotone || narrow)) continue;
             if (inA != inB && (monotone || narrow)) {
                 // One root (or an unresolvable cluster): refine it
-                if (report(newtonBisection(it.a, it.b, it.fa, it.fb, FD))) return;
+                if (report(refineRoot(it.a, it.b, it.fa, it.fb, FD, 0))) return;
                 continue;
             }
             Real m = 0.5 * (it.a + it.b);

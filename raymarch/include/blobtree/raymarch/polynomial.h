@@ -1,8 +1,9 @@
 #pragma once
 /// @file polynomial.h
 /// Real roots of univariate real polynomials: Horner's rule with an error bound, closed-form
-/// cubic and quartic, Laguerre's method with deflation and polishing, Sturm sequences, and a
-/// safeguarded Newton–bisection. Plain Horner evaluation is in blobtree/fields/roots.h.
+/// cubic and quartic, Laguerre's method with deflation and polishing, and Sturm sequences.
+/// Plain Horner evaluation and the bracketed root refiner (refineRoot) are in
+/// blobtree/fields/roots.h.
 ///
 /// A polynomial of degree n is the coefficient array c[0..n] with p(x) = sum_i c[i] x^i
 /// (lowest degree first). Root lists are sorted ascending.
@@ -12,7 +13,6 @@
 #include <blobtree/raymarch/small_vector.h>
 
 #include <cmath>
-#include <utility>
 
 namespace blobtree {
 
@@ -127,67 +127,13 @@ using SturmSequence = BasicSturmSequence<__float128>;
 
 /// Distinct real roots in (lo, hi] by Sturm sequence isolation (bisection on root counts,
 /// geometric splits across orders of magnitude) and refinement to float64 accuracy by
-/// safeguarded Newton–bisection on p itself. A sign change of p between two evaluation
-/// points is always a root (even where rounding made a count wrong); counts only decide
-/// where to keep splitting, and a root that p does not cross (a multiple root) is reported
-/// only if p vanishes there within its Horner error bound; roots with p zero within rounding
-/// between them are merged. lo and hi may be infinite.
+/// refineRoot on p itself. A sign change of p between two evaluation points is always a root
+/// (even where rounding made a count wrong); counts only decide where to keep splitting, and a
+/// root that p does not cross (a multiple root) is reported only if p vanishes there within its
+/// Horner error bound; roots with p zero within rounding between them are merged. lo and hi may
+/// be infinite.
 /// @param roots room for n values. @return the number of roots.
 int realRootsSturm(const Real* c, int n, Real lo, Real hi, Real* roots,
                    SturmPrecision precision = SturmPrecision::Quad);
-
-/// Safeguarded Newton–bisection (the scheme of pbrt-v4's NewtonBisection): finds a root of f
-/// in [x0, x1] given f(x0) = f0 and f(x1) = f1 of opposite signs; @p f(x, fx, dfx) computes
-/// the value and derivative. A Newton step that leaves the bracket is replaced by bisection.
-/// Two consecutive steps that do not halve the bracket force a bisection step (Newton
-/// converges only linearly far from a root of a high-degree polynomial). Stops when f(x) = 0,
-/// the bracket is narrower than @p xEps, or a Newton step is shorter than @p xEps; xEps = 0
-/// iterates until the bracket holds adjacent doubles or the step vanishes.
-template <typename F>
-Real newtonBisection(Real x0, Real x1, Real f0, Real f1, F&& f, Real xEps = 0) {
-    if (f0 == 0) return x0;
-    if (f1 == 0) return x1;
-    bool startIsNegative = f0 < 0;
-    // Start from the secant (regula falsi) point
-    Real x = x0 + (x1 - x0) * (f0 / (f0 - f1));
-    Real width = x1 - x0;
-    int slow = 0;
-    for (int iter = 0; iter < 300; ++iter) {
-        if (!(x0 < x && x < x1) || slow >= 2) {
-            x = 0.5 * (x0 + x1);
-            slow = 0;
-        }
-        Real fx = 0, dfx = 0;
-        f(x, fx, dfx);
-        if (fx == 0) return x;
-        // Shrink the bracket
-        if (startIsNegative == (fx < 0)) {
-            x0 = x;
-            f0 = fx;
-        } else {
-            x1 = x;
-            f1 = fx;
-        }
-        Real mid = 0.5 * (x0 + x1);
-        if (x1 - x0 <= xEps || !(mid > x0 && mid < x1))
-            return std::fabs(f0) <= std::fabs(f1) ? x0 : x1;
-        if (x1 - x0 > 0.5 * width) {
-            ++slow;
-        } else {
-            slow = 0;
-            width = x1 - x0;
-        }
-        // Newton step from x; a step below resolution means convergence
-        if (dfx == 0 || !std::isfinite(dfx)) {
-            x = mid;
-            continue;
-        }
-        Real step = fx / dfx;
-        Real xn = x - step;
-        if (xn == x || std::fabs(step) <= xEps) return x;
-        x = xn;
-    }
-    return x;
-}
 
 }  // namespace blobtree

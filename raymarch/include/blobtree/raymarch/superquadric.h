@@ -34,7 +34,7 @@
 ///    rounding of 0 along a long stretch (a ray running along a nearly flat face, within
 ///    rounding of it); past it cells are treated as narrow. Rays that stay outside the
 ///    grazing margin need far fewer cells (at most about 10^3 in the tests).
-/// 4. Refine each bracket with safeguarded Newton–bisection (newtonBisection) to float64
+/// 4. Refine each bracket with safeguarded Newton–bisection (refineRoot) to float64
 ///    accuracy (until the bracket holds adjacent doubles or a Newton step vanishes).
 
 #include <blobtree/raymarch/ray.h>
