@@ -455,6 +455,27 @@ Real cauchyRootBound(const Real* c, int n) {
 }
 
 namespace {
+
+/// A Sturm sequence p0 = p, p1 = p', p_{k+1} = -rem(p_{k-1}, p_k) (Sturm 1829), built and
+/// evaluated in the scalar type S (long double, or __float128: GCC's quadruple precision, kept
+/// out of the installed headers). The number of distinct real roots in (a, b] is
+/// V(a) - V(b), V the number of sign changes. Remainder coefficients below their own
+/// rounding-error estimate are treated as zero, so the sequence ends at the numerical gcd
+/// (multiple roots count once).
+template <typename S>
+class SturmSequence {
+  public:
+    SturmSequence(const Real* c, int n);
+
+    /// Number of sign changes of the sequence at x (zeros skipped; x may be +-inf).
+    int signChanges(Real x) const;
+    int size() const { return static_cast<int>(degree_.size()); }
+
+  private:
+    SmallVector<S, (kPolynomialInlineDegree + 1) * (kPolynomialInlineDegree + 2) / 2> coef_;
+    SmallVector<int, kPolynomialInlineDegree + 2> offset_, degree_;
+};
+
 template <typename SR>
 inline SR sabs(SR x) {
     return x < 0 ? -x : x;
@@ -466,10 +487,9 @@ inline bool sfinite(SR x) {
 /// Unit roundoff of the Sturm scalar.
 inline long double sepsilon(long double) { return std::numeric_limits<long double>::epsilon(); }
 inline __float128 sepsilon(__float128) { return __float128(std::ldexp(1.0, -112)); }
-}  // namespace
 
 template <typename SR>
-BasicSturmSequence<SR>::BasicSturmSequence(const Real* c, int n) {
+SturmSequence<SR>::SturmSequence(const Real* c, int n) {
     n = effectiveDegree(c, n);
     // Magnitude arrays estimate, per coefficient, the size of the terms that were summed to
     // form it: a remainder coefficient below its rounding-error estimate is zero
@@ -536,7 +556,7 @@ BasicSturmSequence<SR>::BasicSturmSequence(const Real* c, int n) {
 }
 
 template <typename SR>
-int BasicSturmSequence<SR>::signChanges(Real x) const {
+int SturmSequence<SR>::signChanges(Real x) const {
     int changes = 0;
     int lastSign = 0;
     for (int k = 0; k < size(); ++k) {
@@ -558,11 +578,6 @@ int BasicSturmSequence<SR>::signChanges(Real x) const {
     return changes;
 }
 
-template class BasicSturmSequence<long double>;
-template class BasicSturmSequence<__float128>;
-
-namespace {
-
 /// Split point of (a, b]: geometric mean when both ends have the same sign and differ by
 /// more than a factor 4 (so that roots spread over many orders of magnitude are isolated in
 /// few steps), arithmetic mean otherwise.
@@ -577,10 +592,6 @@ bool tooNarrow(Real a, Real b) {
     return !(m > a && m < b) ||
            (b - a) <= 4 * kMachineEpsilon * std::max(std::fabs(a), std::fabs(b));
 }
-
-}  // namespace
-
-namespace {
 
 template <typename Sequence>
 int realRootsSturmT(const Real* c, int n, Real lo, Real hi, Real* roots) {
@@ -687,8 +698,8 @@ int realRootsSturmT(const Real* c, int n, Real lo, Real hi, Real* roots) {
 
 int realRootsSturm(const Real* c, int n, Real lo, Real hi, Real* roots, SturmPrecision precision) {
     if (precision == SturmPrecision::Extended)
-        return realRootsSturmT<BasicSturmSequence<long double>>(c, n, lo, hi, roots);
-    return realRootsSturmT<BasicSturmSequence<__float128>>(c, n, lo, hi, roots);
+        return realRootsSturmT<SturmSequence<long double>>(c, n, lo, hi, roots);
+    return realRootsSturmT<SturmSequence<__float128>>(c, n, lo, hi, roots);
 }
 
 }  // namespace blobtree

@@ -89,49 +89,23 @@ Real cauchyRootBound(const Real* c, int n);
 /// Precision of the Sturm sequence's coefficients and evaluation. The remainders of
 /// polynomials with roots spread over many orders of magnitude lose digits: on degree 2-10
 /// polynomials with roots in 1e-8..1e8 the counts lost 7% of the separated roots in double
-/// and 0.1% in long double, none in __float128 (software arithmetic, several times slower).
-/// Long double is enough for well-scaled low-degree polynomials such as the torus quartic
-/// after its origin shift.
+/// and 0.1% in long double, none in quadruple precision (software arithmetic, several times
+/// slower). Long double is enough for well-scaled low-degree polynomials such as the torus
+/// quartic after its origin shift.
 enum class SturmPrecision {
     Extended,  ///< long double (64-bit significand on x86-64)
-    Quad       ///< __float128 (113-bit significand)
+    Quad       ///< quadruple precision (113-bit significand; GCC's __float128)
 };
-
-/// A Sturm sequence p0 = p, p1 = p', p_{k+1} = -rem(p_{k-1}, p_k) (Sturm 1829), built and
-/// evaluated in the scalar type S. The number of distinct real roots in (a, b] is
-/// V(a) - V(b), V the number of sign changes. Remainder coefficients below their own
-/// rounding-error estimate are treated as zero, so the sequence ends at the numerical gcd
-/// (multiple roots count once).
-template <typename S>
-class BasicSturmSequence {
-  public:
-    using Scalar = S;
-
-    BasicSturmSequence() = default;
-    BasicSturmSequence(const Real* c, int n);
-
-    /// Number of sign changes of the sequence at x (zeros skipped; x may be +-inf).
-    int signChanges(Real x) const;
-    /// Number of distinct real roots in (a, b].
-    int countRoots(Real a, Real b) const { return signChanges(a) - signChanges(b); }
-    int size() const { return static_cast<int>(degree_.size()); }
-
-  private:
-    SmallVector<S, (kPolynomialInlineDegree + 1) * (kPolynomialInlineDegree + 2) / 2> coef_;
-    SmallVector<int, kPolynomialInlineDegree + 2> offset_, degree_;
-};
-
-extern template class BasicSturmSequence<long double>;
-extern template class BasicSturmSequence<__float128>;
-using SturmSequence = BasicSturmSequence<__float128>;
 
 /// Distinct real roots in (lo, hi] by Sturm sequence isolation (bisection on root counts,
-/// geometric splits across orders of magnitude) and refinement to float64 accuracy by
-/// refineRoot on p itself. A sign change of p between two evaluation points is always a root
-/// (even where rounding made a count wrong); counts only decide where to keep splitting, and a
-/// root that p does not cross (a multiple root) is reported only if p vanishes there within its
-/// Horner error bound; roots with p zero within rounding between them are merged. lo and hi may
-/// be infinite.
+/// geometric splits across orders of magnitude; the sequence p0 = p, p1 = p',
+/// p_{k+1} = -rem(p_{k-1}, p_k) (Sturm 1829) is built and evaluated in @p precision, remainder
+/// coefficients below their own rounding-error estimate are zero, so it ends at the numerical
+/// gcd) and refinement to float64 accuracy by refineRoot on p itself. A sign change of p
+/// between two evaluation points is always a root (even where rounding made a count wrong);
+/// counts only decide where to keep splitting, and a root that p does not cross (a multiple
+/// root) is reported only if p vanishes there within its Horner error bound; roots with p zero
+/// within rounding between them are merged. lo and hi may be infinite.
 /// @param roots room for n values. @return the number of roots.
 int realRootsSturm(const Real* c, int n, Real lo, Real hi, Real* roots,
                    SturmPrecision precision = SturmPrecision::Quad);
