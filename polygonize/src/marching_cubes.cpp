@@ -328,8 +328,7 @@ class BlockMesher {
                     }
                 }
         const Real tol = m_options.tolerance;
-        const int maxIt = m_options.maxIterations;
-        batch.solve(e, m_iso, tol, maxIt, b.iterations);
+        batch.solve(e, m_iso, tol, m_options.maxIterations, b.iterations);
         const std::size_t nv = batch.size();
         b.vertexPoints.resize(nv);
         b.vertexNormals.resize(nv);
@@ -341,7 +340,7 @@ class BlockMesher {
             Vec3 grad;
             Real gv = e.valueAndGradient(pos, grad) - m_iso;
             if (gv != 0 && !(batch.newtonStep(k, gv, grad) < tol)) {
-                pos = batch.polish(k, e, m_iso, tol, maxIt, grad, b.iterations);
+                pos = batch.polish(k, e, m_iso, tol, grad, b.iterations);
                 ++b.polished;
             }
             if (m_options.centralNormals) grad = m_fullEvaluators.local().centralGradient(pos);
@@ -384,8 +383,7 @@ class BlockMesher {
 
     /// The vertex of the edge @p e of cell (x, y, z) of block @p b: the owner block's vertex,
     /// or an orphan on the full program. Tagged index; @p pos gets the point.
-    std::uint32_t edgeVertex(const BlockData& b, const Gathered& g, int x, int y, int z, int e,
-                             Vec3& pos) {
+    std::uint32_t edgeVertex(const BlockData& b, int x, int y, int z, int e, Vec3& pos) {
         const CubeTables& T = cubeTables();
         int c0 = T.edgeCorner[e][0], a = T.edgeAxis[e];
         int px = x + (c0 & 1), py = y + ((c0 >> 1) & 1), pz = z + ((c0 >> 2) & 1);
@@ -406,12 +404,10 @@ class BlockMesher {
         auto make = [&](Vec3& point, Vec3& normal) {
             Evaluator& fe = m_fullEvaluators.local();
             Vec3 x0 = m_xf.worldFromIndex(p0), x1 = m_xf.worldFromIndex(p1);
-            bool in0 = g.state[std::size_t(gatherIndex(px, py, pz))] & kInside;
             Real g0 = fe.value(x0) - m_iso, g1 = fe.value(x1) - m_iso;
             Vec3 grad;
             std::size_t iters = 0;
-            Real t = edgeRoot(fe, x0, x1, g0, g1, in0, m_iso, m_options.tolerance,
-                              m_options.maxIterations, grad, iters);
+            Real t = edgeRoot(fe, x0, x1, g0, g1, m_iso, m_options.tolerance, grad, iters);
             point = x0 + t * (x1 - x0);
             normal = outwardNormal(grad);
         };
@@ -444,7 +440,7 @@ class BlockMesher {
                         std::uint32_t id[12];
                         Vec3 pos[12];
                         for (int k = 0; k < n; ++k)
-                            id[k] = edgeVertex(b, g, x, y, z, loop.edge[k], pos[k]);
+                            id[k] = edgeVertex(b, x, y, z, loop.edge[k], pos[k]);
                         if (triangulateCellLoop(n, loop.edge, pos, tris)) {
                             for (const auto& t : tris)
                                 b.triangles.push_back({id[t[0]], id[t[1]], id[t[2]]});
@@ -456,7 +452,7 @@ class BlockMesher {
                         AABB cell(m_xf.worldFromIndex(Coord(base + Coord(x, y, z))),
                                   m_xf.worldFromIndex(Coord(base + Coord(x + 1, y + 1, z + 1))));
                         Vec3 c = centreVertex(*local, pos, n, cell, m_iso, m_options.tolerance,
-                                              m_options.maxIterations, b.iterations);
+                                              b.iterations);
                         Vec3 grad;
                         local->valueAndGradient(c, grad);
                         std::uint32_t ci = kTagCentre | std::uint32_t(b.centrePoints.size());

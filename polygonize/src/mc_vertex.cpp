@@ -1,5 +1,7 @@
 #include "mc_vertex.h"
 
+#include <blobtree/fields/roots.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -7,28 +9,20 @@ namespace blobtree::detail::mc {
 
 namespace {
 
-/// Safeguarded Newton-bisection (pbrt-v4's NewtonBisection) for g(t) = f(x0 + t d) - iso,
-/// from @p t inside the bracket whose ends are @p tIn (g > 0, inside) and @p tOut (g <= 0), as
-/// the grid points' signs say. Returns t; @p gradient gets grad f at the returned point.
-Real newtonBisection(Evaluator& e, const Vec3& x0, const Vec3& d, Real tIn, Real tOut, Real t,
-                     Real iso, Real tolerance, int maxIterations, Vec3& gradient,
-                     std::size_t& iterations) {
-    for (int it = 0; it < maxIterations; ++it) {
-        // Evaluate the field and its derivative along the edge
-        Real g = e.valueAndGradient(x0 + t * d, gradient) - iso;
+/// The root of g(t) = f(x0 + t d) - iso in the bracket [t0, t1] with g(t0) = g0 and g(t1) = g1
+/// of opposite signs (or one 0), by refineRoot from @p start (the secant point if NaN) to
+/// @p tolerance in t. @p gradient gets grad f at the returned point.
+Real refineOnEdge(Evaluator& e, const Vec3& x0, const Vec3& d, Real t0, Real g0, Real t1, Real g1,
+                  Real start, Real iso, Real tolerance, Vec3& gradient, std::size_t& iterations) {
+    Real last = kUnknown;  // the point of the last evaluation, whose gradient is kept
+    auto g = [&](Real t, Real& v, Real& dv) {
+        v = e.valueAndGradient(x0 + t * d, gradient) - iso;
+        dv = gradient.dot(d);
+        last = t;
         ++iterations;
-        if (g > 0)
-            tIn = t;
-        else
-            tOut = t;
-        if (g == 0 || std::fabs(tIn - tOut) < tolerance) break;
-        // Newton step, replaced by bisection when it leaves the bracket
-        Real lo = std::min(tIn, tOut), hi = std::max(tIn, tOut);
-        Real tn = t - g / gradient.dot(d);
-        if (!(tn > lo && tn < hi)) tn = 0.5 * (lo + hi);
-        if (std::fabs(tn - t) < tolerance) break;  // t is within the tolerance of the root
-        t = tn;
-    }
+    };
+    Real t = refineRoot(t0, t1, g0, g1, g, tolerance, start);
+    if (t != last) e.valueAndGradient(x0 + t * d, gradient);  // an end of the bracket
     return t;
 }
 
@@ -40,16 +34,10 @@ Vec3 outwardNormal(const Vec3& gradient) {
     return -gradient / len;
 }
 
-Real edgeRoot(Evaluator& e, const Vec3& x0, const Vec3& x1, Real g0, Real g1, bool inside0,
-              Real iso, Real tolerance, int maxIterations, Vec3& gradient,
-              std::size_t& iterations) {
-    Real t = 0.5;
-    if (std::isfinite(g0) && std::isfinite(g1) && g0 != g1) {
-        Real s = g0 / (g0 - g1);
-        if (s > 0 && s < 1) t = s;
-    }
-    return newtonBisection(e, x0, x1 - x0, inside0 ? 0 : 1, inside0 ? 1 : 0, t, iso, tolerance,
-                           maxIterations, gradient, iterations);
+Real edgeRoot(Evaluator& e, const Vec3& x0, const Vec3& x1, Real g0, Real g1, Real iso,
+              Real tolerance, Vec3& gradient, std::size_t& iterations) {
+    return refineOnEdge(e, x0, x1 - x0, 0, g0, 1, g1, kUnknown, iso, tolerance, gradient,
+                        iterations);
 }
 
 // -------------------------------------------------------------------------------------------
@@ -61,16 +49,16 @@ void EdgeBatch::add(const Vec3& x0, const Vec3& x1, Real g0, Real g1, bool insid
     e.d = x1 - x0;
     e.tIn = inside0 ? 0 : 1;
     e.tOut = inside0 ? 1 : 0;
-    e.gIn = inside0 ? g0 : g1;
-    e.gOut = inside0 ? g1 : g0;
+    e.gIn = e.fIn = inside0 ? g0 : g1;
+    e.gOut = e.fOut = inside0 ? g1 : g0;
     m_edges.push_back(e);
 }
 
-Vec3 EdgeBatch::polish(std::size_t k, Evaluator& ev, Real iso, Real tolerance, int maxIterations,
-                       Vec3& gradient, std::size_t& iterations) const {
+Vec3 EdgeBatch::polish(std::size_t k, Evaluator& ev, Real iso, Real tolerance, Vec3& gradient,
+                       std::size_t& iterations) const {
     const Edge& e = m_edges[k];
-    Real t = newtonBisection(ev, e.x0, e.d, e.tIn, e.tOut, e.t, iso, tolerance, maxIterations,
-                             gradient, iterations);
+    Real t = refineOnEdge(ev, e.x0, e.d, e.tIn, e.fIn, e.tOut, e.fOut, e.t, iso, tolerance,
+                          gradient, iterations);
     return e.x0 + t * e.d;
 }
 
@@ -101,9 +89,9 @@ void EdgeBatch::solve(Evaluator& ev, Real iso, Real tolerance, int maxIterations
         ev, iso, [&](Edge& e) { return std::isnan(e.gIn) ? e.tIn : e.tOut; },
         [&](Edge& e, Real g) {
             if (std::isnan(e.gIn))
-                e.gIn = g;
+                e.gIn = e.fIn = g;
             else
-                e.gOut = g;
+                e.gOut = e.fOut = g;
         });
     m_active.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
@@ -143,10 +131,10 @@ void EdgeBatch::solve(Evaluator& ev, Real iso, Real tolerance, int maxIterations
                 }
                 if (side > 0) {
                     e.tIn = e.t;
-                    e.gIn = g;
+                    e.gIn = e.fIn = g;
                 } else {
                     e.tOut = e.t;
-                    e.gOut = g;
+                    e.gOut = e.fOut = g;
                 }
                 e.lastSide = side;
                 e.done = g == 0 || e.step < tolerance || std::fabs(e.tIn - e.tOut) < tolerance;
@@ -161,7 +149,7 @@ void EdgeBatch::solve(Evaluator& ev, Real iso, Real tolerance, int maxIterations
 // -------------------------------------------------------------------------------------------
 
 Vec3 centreVertex(Evaluator& e, const Vec3* pos, int n, const AABB& cell, Real iso, Real tolerance,
-                  int maxIterations, std::size_t& iterations) {
+                  std::size_t& iterations) {
     Vec3 c = Vec3::Zero(), area = Vec3::Zero();
     for (int k = 0; k < n; ++k) c += pos[k];
     c /= Real(n);
@@ -193,8 +181,7 @@ Vec3 centreVertex(Evaluator& e, const Vec3* pos, int n, const AABB& cell, Real i
             Vec3 x0 = c + sPrev * u, x1 = c + s * u;
             Real g0 = e.value(x0) - iso;
             Vec3 grad;
-            Real t =
-                edgeRoot(e, x0, x1, g0, g, g0 > 0, iso, tolerance, maxIterations, grad, iterations);
+            Real t = edgeRoot(e, x0, x1, g0, g, iso, tolerance, grad, iterations);
             Vec3 p = x0 + t * (x1 - x0);
             return cell.contains(p) ? p : c;
         }

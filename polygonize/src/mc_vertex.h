@@ -19,11 +19,12 @@ constexpr Real kUnknown = std::numeric_limits<Real>::quiet_NaN();
 /// -gradient / |gradient|, or 0 where the gradient is zero or not finite.
 Vec3 outwardNormal(const Vec3& gradient);
 
-/// The root on the edge x0 -> x1 whose end x0 is inside iff @p inside0, from the samples g0 and
-/// g1 (f - iso at the ends): the first guess is their linear interpolation. Returns the edge
-/// parameter t in [0, 1]; @p gradient gets grad f at x0 + t (x1 - x0).
-Real edgeRoot(Evaluator& e, const Vec3& x0, const Vec3& x1, Real g0, Real g1, bool inside0,
-              Real iso, Real tolerance, int maxIterations, Vec3& gradient, std::size_t& iterations);
+/// The root of f - iso on the edge x0 -> x1 from the values g0 and g1 of f - iso at its ends
+/// (opposite signs, or one 0), by refineRoot from their linear interpolation, to @p tolerance
+/// in the edge parameter. Returns the edge parameter t in [0, 1]; @p gradient gets grad f at
+/// x0 + t (x1 - x0).
+Real edgeRoot(Evaluator& e, const Vec3& x0, const Vec3& x1, Real g0, Real g1, Real iso,
+              Real tolerance, Vec3& gradient, std::size_t& iterations);
 
 /// Root search on many edges at once, so that the field is evaluated in batches (the
 /// vectorised path of the evaluator): bracketed regula falsi with the Anderson-Bjorck
@@ -39,9 +40,10 @@ class EdgeBatch {
     void add(const Vec3& x0, const Vec3& x1, Real g0, Real g1, bool inside0);
     std::size_t size() const { return m_edges.size(); }
     Vec3 point(std::size_t k) const { return m_edges[k].x0 + m_edges[k].t * m_edges[k].d; }
-    /// Polishes edge @p k by safeguarded Newton-bisection from its point, in its bracket.
-    Vec3 polish(std::size_t k, Evaluator& ev, Real iso, Real tolerance, int maxIterations,
-                Vec3& gradient, std::size_t& iterations) const;
+    /// Finishes edge @p k by refineRoot from its point, in its bracket, to @p tolerance in t;
+    /// @p gradient gets grad f at the returned point.
+    Vec3 polish(std::size_t k, Evaluator& ev, Real iso, Real tolerance, Vec3& gradient,
+                std::size_t& iterations) const;
     /// Change of t the Newton step from edge @p k's point would make, given f - iso and the
     /// gradient there.
     Real newtonStep(std::size_t k, Real g, const Vec3& gradient) const {
@@ -53,7 +55,9 @@ class EdgeBatch {
   private:
     struct Edge {
         Vec3 x0, d;
-        Real tIn, tOut, gIn, gOut;
+        Real tIn, tOut;
+        Real gIn, gOut;  ///< f - iso at the bracket's ends, Anderson-Bjorck scaled
+        Real fIn, fOut;  ///< f - iso at the bracket's ends
         Real t = 0.5, step = 1;
         int lastSide = 0;
         bool done = false;
@@ -71,9 +75,9 @@ class EdgeBatch {
 
 /// A point of {f = iso} for the centre of a loop that has no triangulation by chords: the
 /// loop's centroid moved along the loop's area normal (sum of p_i x p_i+1) to the nearest sign
-/// change of f - iso inside the cell (16 samples each way, then safeguarded Newton-bisection);
-/// the centroid itself if the line meets none.
+/// change of f - iso inside the cell (16 samples each way, then edgeRoot on that step); the
+/// centroid itself if the line meets none.
 Vec3 centreVertex(Evaluator& e, const Vec3* pos, int n, const AABB& cell, Real iso, Real tolerance,
-                  int maxIterations, std::size_t& iterations);
+                  std::size_t& iterations);
 
 }  // namespace blobtree::detail::mc

@@ -1,3 +1,4 @@
+#include <blobtree/fields/roots.h>
 #include <blobtree/polygonize/mesh_bvh.h>
 #include <blobtree/polygonize/verify.h>
 #include <blobtree/raymarch/blob_intersector.h>
@@ -17,28 +18,16 @@ namespace blobtree {
 
 namespace {
 
-/// Safeguarded Newton-bisection for g(s) = f(o + s d) - iso on the bracket [a, b], where g(a)
-/// and g(b) lie on opposite sides (inside: g > 0). @p inA says which side a is on.
-Real refineOnLine(Evaluator& e, const Vec3& o, const Vec3& d, Real a, Real b, bool inA, Real iso,
-                  Real tolerance) {
-    Real sIn = inA ? a : b, sOut = inA ? b : a;
-    Real s = 0.5 * (a + b);
-    for (int it = 0; it < 200; ++it) {
+/// The root of g(s) = f(o + s d) - iso in the bracket [a, b], where ga = g(a) and gb = g(b)
+/// have opposite signs (or one is 0), by refineRoot to @p tolerance in s.
+Real refineOnLine(Evaluator& e, const Vec3& o, const Vec3& d, Real a, Real ga, Real b, Real gb,
+                  Real iso, Real tolerance) {
+    auto g = [&](Real s, Real& v, Real& dv) {
         Vec3 grad;
-        Real g = e.valueAndGradient(o + s * d, grad) - iso;
-        if (g > 0) sIn = s;
-        else sOut = s;
-        if (g == 0 || std::fabs(sIn - sOut) <= tolerance) break;
-        Real lo = std::min(sIn, sOut), hi = std::max(sIn, sOut);
-        Real sn = s - g / grad.dot(d);
-        if (!(sn > lo && sn < hi)) sn = 0.5 * (lo + hi);
-        if (std::fabs(sn - s) <= tolerance) {
-            s = sn;
-            break;
-        }
-        s = sn;
-    }
-    return s;
+        v = e.valueAndGradient(o + s * d, grad) - iso;
+        dv = grad.dot(d);
+    };
+    return refineRoot(a, b, ga, gb, g, tolerance);
 }
 
 /// SplitMix64 (Steele, Lea & Flood 2014): a reproducible stream per ray.
@@ -137,7 +126,7 @@ bool FieldRayCaster::firstHit(const Ray& ray, Real tMin, Real tMax, Real& tHit) 
         if (s.b - s.a <= minLen || top >= 126) {
             Real ga = field(ray, s.a), gb = field(ray, s.b);
             if ((ga > 0) == (gb > 0)) continue;
-            Real t = refineOnLine(m_eval, ray.o, ray.d, s.a, s.b, ga > 0, m_iso, tol);
+            Real t = refineOnLine(m_eval, ray.o, ray.d, s.a, ga, s.b, gb, m_iso, tol);
             if (t > tMin && t < tMax) {
                 tHit = t;
                 return true;
@@ -172,19 +161,20 @@ Real projectToSurface(Evaluator& eval, const Vec3& p, Real maxDistance, Vec3* on
     Vec3 u = grad / gn;
     const Real s0 = -g0 / gn;
     for (Real sign : {Real(1), Real(-1)}) {
-        Real sPrev = 0, s = sign * s0;
+        Real sPrev = 0, gPrev = g0, s = sign * s0, g = 0;
         bool found = false;
         for (int k = 0; k < 64 && std::fabs(s) <= std::min(maxDistance, best); ++k) {
-            Real g = eval.value(p + s * u) - iso;
+            g = eval.value(p + s * u) - iso;
             if ((g > 0) != in0) {
                 found = true;
                 break;
             }
             sPrev = s;
+            gPrev = g;
             s *= 2;
         }
         if (!found) continue;
-        Real sr = refineOnLine(eval, p, u, sPrev, s, in0, iso, tolerance);
+        Real sr = refineOnLine(eval, p, u, sPrev, gPrev, s, g, iso, tolerance);
         if (std::fabs(sr) < best) {
             best = std::fabs(sr);
             bestPoint = p + sr * u;
@@ -210,7 +200,7 @@ Real projectToSurface(Evaluator& eval, const Vec3& p, Real maxDistance, Vec3* on
         if ((fy > 0) != in0 || fy == 0) {
             Real l = step.norm();
             Vec3 d = step / l;
-            Real sr = fy == 0 ? l : refineOnLine(eval, x, d, 0, l, in0, iso, tolerance);
+            Real sr = refineOnLine(eval, x, d, 0, g, l, fy, iso, tolerance);
             Vec3 q = x + sr * d;
             if ((q - p).norm() < best) {
                 best = (q - p).norm();

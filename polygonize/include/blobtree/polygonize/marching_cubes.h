@@ -52,7 +52,9 @@ struct MarchingCubesOptions {
     /// Root search along an edge stops when the step or the bracket is shorter than
     /// tolerance * h.
     Real tolerance = 1e-10;
-    /// Root search iterations per vertex at most (per method).
+    /// Iterations of the batched secant search per vertex at most. A vertex that search leaves
+    /// short of the tolerance is finished by Newton-bisection (refineRoot in
+    /// blobtree/fields/roots.h), which stops by its own rule.
     int maxIterations = 64;
     /// Vertex normals from central differences (Evaluator::centralGradient) instead of the
     /// analytic gradient.
