@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "scene/bad_cases.h"
+#include "support/random.h"
 
 using namespace blobtree;
 
@@ -228,7 +229,7 @@ TEST_CASE("cli: eval writes the field and the analytic gradient with 17 digits",
     TempDir dir;
     dir.write("s.json", kSmooth);
     std::mt19937_64 rng(42);
-    std::uniform_real_distribution<double> u(-2, 2);
+    testing::Uniform u(-2, 2);
     std::vector<Vec3> points;
     std::string csv = "x,y,z\r\n";
     for (int i = 0; i < 200; ++i) {
@@ -267,7 +268,7 @@ TEST_CASE("cli: central differences agree with the analytic gradient", "[cli][ev
     dir.write("s.json", kSmooth);
     std::string csv;
     std::mt19937_64 rng(7);
-    std::uniform_real_distribution<double> u(-1, 1);
+    testing::Uniform u(-1, 1);
     for (int i = 0; i < 100; ++i) {
         char line[128];
         std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g\n", u(rng), u(rng), u(rng));
@@ -477,7 +478,7 @@ TEST_CASE("examples: the programs write the committed scenes", "[cli][examples]"
         for (int i = 0; i < 500; ++i) {
             Vec3 p;
             for (int k = 0; k < 3; ++k) {
-                p[k] = std::uniform_real_distribution<double>(box.lo[k], box.hi[k])(rng);
+                p[k] = testing::uniform(rng, box.lo[k], box.hi[k]);
             }
             Real va = ea.value(p), vb = eb.value(p);
             CHECK(std::fabs(va - vb) <= 1e-12 * (1 + std::fabs(vb)));

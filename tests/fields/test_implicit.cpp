@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "support/random.h"
+
 using namespace blobtree;
 using LD = long double;
 
@@ -344,7 +346,7 @@ struct Sample {
 
 std::vector<Sample> catalogue() {
     std::mt19937_64 rng(2024);
-    std::uniform_real_distribution<double> u(0, 1);
+    testing::Uniform u(0, 1);
     auto uni = [&](double a, double b) { return a + (b - a) * u(rng); };
     std::vector<Sample> c;
     auto add = [&](ImplicitShape s, Real scale, bool finite) { c.push_back({s, scale, finite}); };
@@ -415,7 +417,7 @@ std::vector<Sample> catalogue() {
 /// Points that exercise a shape: uniform over the region, log-uniform magnitudes, the axes,
 /// the origin, far points (1e6) and points on the singular sets.
 std::vector<Vec3> samplePoints(const Sample& s, std::mt19937_64& rng, int count) {
-    std::uniform_real_distribution<double> u(0, 1);
+    testing::Uniform u(0, 1);
     auto uni = [&](double a, double b) { return a + (b - a) * u(rng); };
     Real L = s.scale;
     auto logCoordinate = [&]() { return (u(rng) < 0.5 ? -1 : 1) * L * std::pow(10.0, uni(-4, 2)); };
@@ -745,7 +747,7 @@ bool expectedBox(const ImplicitShape& s, Eigen::Matrix<LD, 3, 1>& lo, Eigen::Mat
 /// A random ellipsoid (p - c)^T Q (p - c) - k as quadric coefficients, Q with eigenvalues in
 /// [1, kappa] times a random scale, rotated at random.
 ImplicitShape randomEllipsoid(std::mt19937_64& rng, Real kappa) {
-    std::uniform_real_distribution<double> u(0, 1);
+    testing::Uniform u(0, 1);
     Mat3 R =
         Eigen::Quaternion<Real>(
             Eigen::Vector4d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5).normalized())
@@ -780,7 +782,7 @@ bool lastInside(const ImplicitShape& s, const Vec3& a, const Vec3& d, Real T, Ve
 
 /// A random box around @p c: each half-width 0 (one time in ten) or L 10^U(-15, 0.5).
 AABB randomBox(const Vec3& c, Real L, std::mt19937_64& rng) {
-    std::uniform_real_distribution<double> u(0, 1);
+    testing::Uniform u(0, 1);
     Vec3 h;
     for (int k = 0; k < 3; ++k) h[k] = u(rng) < 0.1 ? 0 : L * std::pow(10.0, 15.5 * u(rng) - 15);
     return AABB(c - h, c + h);
@@ -790,7 +792,7 @@ AABB randomBox(const Vec3& c, Real L, std::mt19937_64& rng) {
 /// nearest the centre, clamped into the box.
 std::vector<Vec3> boxPoints(const ImplicitShape& s, const AABB& box, std::mt19937_64& rng,
                             int random) {
-    std::uniform_real_distribution<double> u(0, 1);
+    testing::Uniform u(0, 1);
     std::vector<Vec3> pts;
     for (int i = 0; i < 8; ++i) pts.push_back(box.corner(i));
     Vec3 c = box.center();
@@ -839,7 +841,7 @@ bool convex(const ImplicitShape& s) {
 
 TEST_CASE("values and gradients at singular and extreme points are finite", "[implicit]") {
     std::mt19937_64 rng(13);
-    std::uniform_real_distribution<double> u(-1, 1);
+    testing::Uniform u(-1, 1);
     std::vector<Sample> shapes = catalogue();
     const Real tiny = std::numeric_limits<Real>::denorm_min();
     for (size_t si = 0; si < shapes.size(); ++si) {
@@ -922,7 +924,7 @@ TEST_CASE("values and gradients at singular and extreme points are finite", "[im
 
 TEST_CASE("bounds hold every point where F < 0", "[implicit]") {
     std::mt19937_64 rng(14);
-    std::uniform_real_distribution<double> u(0, 1);
+    testing::Uniform u(0, 1);
     std::vector<Sample> shapes = catalogue();
     std::vector<ImplicitShape> ellipsoids;
     for (int k = 0; k < 20; ++k) ellipsoids.push_back(randomEllipsoid(rng, k < 10 ? 10 : 1e4));
@@ -1082,7 +1084,7 @@ TEST_CASE("gradientBound bounds |grad F| over random boxes", "[implicit]") {
 
 TEST_CASE("range and gradientBound on boxes with infinite sides", "[implicit]") {
     std::mt19937_64 rng(17);
-    std::uniform_real_distribution<double> u(0, 1);
+    testing::Uniform u(0, 1);
     std::vector<Sample> shapes = catalogue();
     for (size_t si = 0; si < shapes.size(); ++si) {
         const Sample& s = shapes[si];

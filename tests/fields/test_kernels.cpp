@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "support/random.h"
+
 using namespace blobtree;
 using LD = long double;
 
@@ -180,7 +182,7 @@ std::vector<double> samplePoints(const Kernel& k, std::mt19937_64& rng) {
         pts.push_back(nextDown(k.aCut));
         pts.push_back(nextUp(k.aCut));
     }
-    std::uniform_real_distribution<double> u(0, 1.2 * std::max(1.0, k.aCut));
+    testing::Uniform u(0, 1.2 * std::max(1.0, k.aCut));
     for (int i = 0; i < 300; ++i) pts.push_back(u(rng));
     return pts;
 }
@@ -400,7 +402,7 @@ TEST_CASE("kernel derivative matches finite differences", "[kernels]") {
     for (const Config& c : allConfigs()) {
         Kernel k = c.kernel();
         double top = std::min(k.aCut, 50.0);
-        std::uniform_real_distribution<double> u(0, 1.05 * top);
+        testing::Uniform u(0, 1.05 * top);
         std::vector<double> pts;
         for (int i = 0; i < 400; ++i) pts.push_back(u(rng));
         for (double a : {0.0, 0.1, 0.2, 0.4, 0.5, 0.7, 0.95}) pts.push_back(a * top);
@@ -467,7 +469,7 @@ TEST_CASE("kernel local Lipschitz bound over ranges", "[kernels]") {
     // 1e4 intervals per range: sampled maximum within 8 (w / 1e4)^2 relative of the true one
     // (|f''/f| <= 64 at the peak of these slopes), below 1e-6 for widths w <= 4.5.
     std::mt19937_64 rng(17);
-    std::uniform_real_distribution<double> u01(0, 1);
+    testing::Uniform u01(0, 1);
     for (const Config& c : allConfigs()) {
         Kernel k = c.kernel();
         double top = std::min(k.aCut, 50.0);
@@ -527,7 +529,7 @@ TEST_CASE("kernel local Lipschitz bound over ranges", "[kernels]") {
 
 TEST_CASE("kernel range contains every value in the interval", "[kernels]") {
     std::mt19937_64 rng(23);
-    std::uniform_real_distribution<double> u01(0, 1);
+    testing::Uniform u01(0, 1);
     for (const Config& c : allConfigs()) {
         Kernel k = c.kernel();
         double top = std::min(k.aCut, 50.0);
@@ -594,7 +596,7 @@ TEST_CASE("kernel polynomial coefficients", "[kernels]") {
     // sum |c_i| u^i 2^-62; the double value has its own bound; the rounded Wyvill
     // coefficients add sum |c_i| u^i u).
     std::mt19937_64 rng(29);
-    std::uniform_real_distribution<double> u01(0, 1);
+    testing::Uniform u01(0, 1);
     for (const Config& c : allConfigs()) {
         Kernel k = c.kernel();
         int n = k.polynomialCoefficients(coeff);

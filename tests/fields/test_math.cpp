@@ -7,12 +7,14 @@
 #include <limits>
 #include <random>
 
+#include "support/random.h"
+
 using namespace blobtree;
 using LD = long double;
 
 TEST_CASE("solveQuadratic is accurate where the textbook formula cancels", "[math]") {
     std::mt19937_64 rng(1);
-    std::uniform_real_distribution<double> u(-1, 1);
+    testing::Uniform u(-1, 1);
     for (int trial = 0; trial < 100000; ++trial) {
         // Roots r0, r1 spread over many magnitudes.
         double r0 = u(rng) * std::pow(10.0, 8 * u(rng));
@@ -49,7 +51,7 @@ TEST_CASE("solveQuadratic degenerate cases", "[math]") {
 
 TEST_CASE("Interval operations contain every sampled result", "[math][interval]") {
     std::mt19937_64 rng(7);
-    std::uniform_real_distribution<double> u(-10, 10), w(0, 1);
+    testing::Uniform u(-10, 10), w(0, 1);
     for (int trial = 0; trial < 20000; ++trial) {
         INFO("trial " << trial);
         Interval a = Interval::hull(u(rng), u(rng)), b = Interval::hull(u(rng), u(rng));
@@ -102,7 +104,7 @@ TEST_CASE("nextUp and nextDown agree with std::nextafter", "[math]") {
 
 TEST_CASE("Interval powers hold exact and computed powers, subnormal results included", "[math][interval]") {
     std::mt19937_64 rng(12);
-    std::uniform_real_distribution<double> u(-1, 1), e(-330, 330);
+    testing::Uniform u(-1, 1), e(-330, 330);
     for (int trial = 0; trial < 100000; ++trial) {
         int n = 2 + trial % 15;
         // Magnitudes down to where x^n is subnormal or underflows, up to where it overflows
@@ -125,7 +127,7 @@ TEST_CASE("Interval powers hold exact and computed powers, subnormal results inc
 
 TEST_CASE("AABB transformed bounds every transformed point", "[math][aabb]") {
     std::mt19937_64 rng(3);
-    std::uniform_real_distribution<double> u(-1, 1);
+    testing::Uniform u(-1, 1);
     for (int trial = 0; trial < 1000; ++trial) {
         Affine m;
         m.A = Mat3::Random() * 3;

@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "support/random.h"
+
 using namespace blobtree;
 using LD = long double;
 
@@ -137,14 +139,14 @@ struct PlacedPolygon {
 };
 
 Mat3 randomRotation(std::mt19937_64& rng) {
-    std::normal_distribution<double> g(0, 1);
-    std::uniform_real_distribution<double> ang(0, 2 * kPi);
+    testing::Normal g(0, 1);
+    testing::Uniform ang(0, 2 * kPi);
     Vec3 axis(g(rng), g(rng), g(rng));
     return Eigen::AngleAxis<double>(ang(rng), axis.normalized()).toRotationMatrix();
 }
 
 Vec3 randomIn(const AABB& b, std::mt19937_64& rng) {
-    std::uniform_real_distribution<double> u(0, 1);
+    testing::Uniform u(0, 1);
     return Vec3(b.lo.x() + u(rng) * (b.hi.x() - b.lo.x()), b.lo.y() + u(rng) * (b.hi.y() - b.lo.y()),
                 b.lo.z() + u(rng) * (b.hi.z() - b.lo.z()));
 }
@@ -197,7 +199,7 @@ template <typename S>
 void checkDistanceRange(const S& s, const AABB& around, std::mt19937_64& rng,
                         const std::function<void(const AABB&, const Interval&)>& extra = {},
                         double tiny = kTiny) {
-    std::uniform_real_distribution<double> u01(0, 1);
+    testing::Uniform u01(0, 1);
     for (int trial = 0; trial < 150; ++trial) {
         Vec3 c = randomIn(around, rng);
         Vec3 half;
@@ -284,7 +286,7 @@ TEST_CASE("point skeleton", "[skeletons]") {
 
 TEST_CASE("segment skeleton", "[skeletons]") {
     std::mt19937_64 rng(102);
-    std::uniform_real_distribution<double> u(-1, 1);
+    testing::Uniform u(-1, 1);
     std::vector<SegmentSkeleton> segs = {
         {Vec3(0, 0, 0), Vec3(2, 0, 0)},
         {Vec3(-1.5, 0.5, 2), Vec3(1, -2, 0.25)},
@@ -354,7 +356,7 @@ TEST_CASE("segment skeleton", "[skeletons]") {
 
 TEST_CASE("triangle skeleton", "[skeletons]") {
     std::mt19937_64 rng(103);
-    std::uniform_real_distribution<double> u(-1.5, 1.5);
+    testing::Uniform u(-1.5, 1.5);
     struct Tri {
         std::string name;
         TriangleSkeleton t;
@@ -406,7 +408,7 @@ TEST_CASE("triangle skeleton", "[skeletons]") {
         Vec3 centroid = (s.a + s.b + s.c) / 3;
         for (double h : {1e-9, 0.01, 0.5, -0.7}) queries.push_back(centroid + h * nu);
         // In the plane, outside: every edge and vertex region
-        std::uniform_real_distribution<double> st(-1, 2);
+        testing::Uniform st(-1, 2);
         for (int i = 0; i < 60; ++i) queries.push_back(s.a + st(rng) * (s.b - s.a) + st(rng) * (s.c - s.a));
         for (const Vec3& p : queries) {
             checkQuery(s, samples, p, on);
@@ -545,7 +547,7 @@ TEST_CASE("polygon skeleton: distances", "[skeletons]") {
         std::vector<Vec3> queries;
         for (int i = 0; i < 200; ++i) queries.push_back(randomIn(around, rng));
         // Vertices, edge points, in-plane points inside and outside, above inside points
-        std::uniform_real_distribution<double> u2(-3, 3);
+        testing::Uniform u2(-3, 3);
         for (const Vec2& x : pp.poly) queries.push_back(pp.place(x));
         for (std::size_t i = 0; i < pp.poly.size(); ++i)
             queries.push_back(pp.place(0.5 * (pp.poly[i] + pp.poly[(i + 1) % pp.poly.size()])));
@@ -593,7 +595,7 @@ TEST_CASE("polygon skeleton: distances", "[skeletons]") {
 
 TEST_CASE("circle skeleton", "[skeletons]") {
     std::mt19937_64 rng(106);
-    std::normal_distribution<double> g(0, 1);
+    testing::Normal g(0, 1);
     std::vector<CircleSkeleton> circles = {
         {Vec3(0, 0, 0), Vec3(0, 0, 1), 1.0},
         {Vec3(0.5, -1, 2), Vec3(0, 0, -1), 0.75},  // n.z < 0 takes the other branch of the basis

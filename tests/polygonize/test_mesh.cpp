@@ -9,6 +9,8 @@
 
 #include <random>
 
+#include "support/random.h"
+
 using namespace blobtree;
 
 namespace {
@@ -136,7 +138,7 @@ TEST_CASE("welding identical points restores connectivity", "[mesh]") {
 TEST_CASE("triangle BVH agrees with brute force", "[mesh][bvh]") {
     // A random soup of triangles
     std::mt19937_64 rng(7);
-    std::uniform_real_distribution<Real> u(-1, 1);
+    testing::Uniform u(-1, 1);
     IndexedMesh m;
     for (int i = 0; i < 300; ++i) {
         Vec3 c(u(rng), u(rng), u(rng));

@@ -10,6 +10,8 @@
 
 #include <random>
 
+#include "support/random.h"
+
 using namespace blobtree;
 using namespace blobtree::testing;
 
@@ -20,7 +22,7 @@ TEST_CASE("projection onto a sphere gives the distance to it", "[verify]") {
     Program p = s.compile();
     Evaluator e(p);
     std::mt19937_64 rng(3);
-    std::uniform_real_distribution<Real> u(-1, 1);
+    testing::Uniform u(-1, 1);
     for (int i = 0; i < 200; ++i) {
         Vec3 dir = Vec3(u(rng), u(rng), u(rng)).normalized();
         Real off = 0.3 * r * u(rng);
@@ -42,7 +44,7 @@ TEST_CASE("field ray caster agrees with the analytic sphere", "[verify]") {
     Program p = s.compile();
     FieldRayCaster caster(p);
     std::mt19937_64 rng(5);
-    std::uniform_real_distribution<Real> u(-1, 1);
+    testing::Uniform u(-1, 1);
     int hits = 0;
     for (int i = 0; i < 500; ++i) {
         Vec3 o = c + 3 * Vec3(u(rng), u(rng), u(rng)).normalized();

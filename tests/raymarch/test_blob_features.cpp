@@ -64,6 +64,8 @@
 #include <string>
 #include <vector>
 
+#include "support/random.h"
+
 using namespace blobtree;
 
 namespace {
@@ -751,7 +753,7 @@ std::vector<SkeletonCase> skeletonCases(bool flat) {
 }
 
 VL unitOrthogonalTo(const VL& n, std::mt19937_64& rng) {
-    std::normal_distribution<double> g;
+    testing::Normal g;
     for (;;) {
         VL r(g(rng), g(rng), g(rng));
         r -= r.dot(n) * n;
@@ -769,7 +771,7 @@ struct RayFrame {
 std::vector<RayFrame> rayFrames(const SkeletonModel& sk, LD sceneScale, std::mt19937_64& rng, int grazes,
                                 int plateaus, bool throughs) {
     std::vector<RayFrame> f;
-    std::uniform_real_distribution<double> U(-1, 1);
+    testing::Uniform U(-1, 1);
     VL lo, hi;
     sk.bounds(lo, hi);
     VL mid = 0.5L * (lo + hi);
@@ -787,7 +789,7 @@ std::vector<RayFrame> rayFrames(const SkeletonModel& sk, LD sceneScale, std::mt1
     if (sk.type == SkeletonType::Point) return f;
     // Interior point and normal of the skeleton's flat part
     auto interior = [&](VL& q, VL& n, VL& along) {
-        std::uniform_real_distribution<double> W(0.3, 0.7);
+        testing::Uniform W(0.3, 0.7);
         if (sk.type == SkeletonType::Segment) {
             q = sk.v[0] + LD(W(rng)) * (sk.v[1] - sk.v[0]);
             along = (sk.v[1] - sk.v[0]).normalized();
@@ -1069,7 +1071,7 @@ void shellFamily(Report& rep, const Limits& lim, const std::vector<KernelSpec>& 
                 std::vector<std::string> labels;
                 VL cl = toL(c);
                 std::vector<Ray> central;
-                std::normal_distribution<double> gauss;
+                testing::Normal gauss;
                 for (int i = 0; i < 3; ++i) {
                     VL dir = VL(gauss(rng), gauss(rng), gauss(rng)).normalized();
                     VL side = unitOrthogonalTo(dir, rng);

@@ -59,7 +59,7 @@ Ray randomRay(RandomTrees& r, const AABB& box) {
 
 TEST_CASE("polynomialRootsIn finds prescribed roots", "[raymarch][blob]") {
     std::mt19937_64 rng(5);
-    std::uniform_real_distribution<Real> u(-1, 1);
+    testing::Uniform u(-1, 1);
     for (int trial = 0; trial < 20000; ++trial) {
         int n = 1 + trial % 8;
         std::vector<Real> roots;

@@ -12,16 +12,15 @@
 #include <string>
 #include <vector>
 
+#include "support/random.h"
+
 using namespace blobtree;
 
 namespace {
 
-using Rng = std::mt19937_64;
-
-Real uniform(Rng& rng, Real lo, Real hi) {
-    return std::uniform_real_distribution<Real>(lo, hi)(rng);
-}
-int uniformInt(Rng& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
+using testing::Rng;
+using testing::uniform;
+using testing::uniformInt;
 
 Vec3 randomVec(Rng& rng, Real r) {
     return Vec3(uniform(rng, -r, r), uniform(rng, -r, r), uniform(rng, -r, r));

@@ -3,7 +3,8 @@
 
 #include <blobtree/tree/tree.h>
 
-#include <random>
+#include "random.h"
+
 #include <vector>
 
 namespace blobtree::testing {
@@ -12,8 +13,10 @@ class RandomTrees {
 public:
     explicit RandomTrees(std::uint64_t seed) : m_rng(seed) {}
 
-    Real uniform(Real a, Real b) { return std::uniform_real_distribution<Real>(a, b)(m_rng); }
-    int integer(int a, int b) { return std::uniform_int_distribution<int>(a, b)(m_rng); }
+    /// Uniform in [a, b), the same numbers on every standard library (random.h).
+    Real uniform(Real a, Real b) { return testing::uniform(m_rng, a, b); }
+    /// Uniform in {a, ..., b}.
+    int integer(int a, int b) { return uniformInt(m_rng, a, b); }
     Vec3 vec(Real r) { return Vec3(uniform(-r, r), uniform(-r, r), uniform(-r, r)); }
 
     KernelSpec kernel() {
@@ -120,7 +123,7 @@ public:
     void clearPool() { m_pool.clear(); }
 
 private:
-    std::mt19937_64 m_rng;
+    Rng m_rng;
     std::vector<Tree> m_pool;
 };
 
