@@ -93,7 +93,7 @@ BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions&
       m_local(program),
       m_scale(program.scale()) {
     bool wantExact = options.method == IntersectMethod::Auto || options.method == IntersectMethod::Exact;
-    if (wantExact && isPiecewisePolynomial(program)) {
+    if (wantExact && isPiecewisePolynomial(program, options.exactSkeletons)) {
         m_exact = true;
         m_spans = std::make_unique<RaySpans>(program);
     }

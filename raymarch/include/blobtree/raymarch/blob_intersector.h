@@ -41,6 +41,9 @@ struct IntersectOptions {
     Real fixedStep = 1e-2;
     /// Normals from the analytic gradient instead of central differences.
     bool analyticNormals = false;
+    /// Skeletons the exact path may take (limited to kExactRaySkeletons); a program with any
+    /// other skeleton takes the generic path.
+    SkeletonSet exactSkeletons = kExactRaySkeletons;
 };
 
 struct BlobHit {
