@@ -7,44 +7,17 @@
 #include <random>
 
 #include "support/notch_polygons.h"
+#include "support/dense_ray_reference.h"
 #include "support/random_trees.h"
 
 using namespace blobtree;
 using blobtree::testing::NotchPolygon;
 using blobtree::testing::RandomTrees;
+using blobtree::testing::referenceFirstHit;
 using blobtree::testing::nearestEdge;
 using blobtree::testing::notchPolygon;
 
 namespace {
-
-/// First sign change of f - iso along the ray by dense sampling of the plain tree, refined by
-/// bisection: the reference, independent of the compiled program and the intersector.
-bool referenceFirstHit(const ReferenceEvaluator& ref, Real iso, const Ray& ray, Real t0, Real t1,
-                       int samples, Real& tHit, Real& step) {
-    step = (t1 - t0) / samples;
-    Real a = t0, fa = ref.value(ray.at(a)) - iso;
-    for (int i = 1; i <= samples; ++i) {
-        Real b = t0 + (t1 - t0) * i / samples, fb = ref.value(ray.at(b)) - iso;
-        if ((fa < 0) != (fb < 0)) {
-            for (int it = 0; it < 200 && b - a > 0; ++it) {
-                Real m = 0.5 * (a + b);
-                if (m == a || m == b) break;
-                Real fm = ref.value(ray.at(m)) - iso;
-                if ((fm < 0) == (fa < 0)) {
-                    a = m;
-                    fa = fm;
-                } else {
-                    b = m;
-                }
-            }
-            tHit = 0.5 * (a + b);
-            return true;
-        }
-        a = b;
-        fa = fb;
-    }
-    return false;
-}
 
 Ray randomRay(RandomTrees& r, const AABB& box) {
     // From outside the box towards a point inside it.

@@ -12,10 +12,12 @@
 
 #include <cmath>
 
+#include "support/dense_ray_reference.h"
 #include "support/random_trees.h"
 
 using namespace blobtree;
 using blobtree::testing::RandomTrees;
+using blobtree::testing::referenceFirstHit;
 
 namespace {
 
@@ -46,34 +48,6 @@ Tree sceneOf(SkeletonType type, RandomTrees& r) {
     return sum(prims);
 }
 
-/// First sign change of f - iso along the ray by dense sampling of the plain tree, refined by
-/// bisection; false if none.
-bool referenceFirstHit(const ReferenceEvaluator& ref, Real iso, const Ray& ray, Real t0, Real t1,
-                       int samples, Real& tHit) {
-    Real a = t0, fa = ref.value(ray.at(a)) - iso;
-    for (int i = 1; i <= samples; ++i) {
-        Real b = t0 + (t1 - t0) * i / samples, fb = ref.value(ray.at(b)) - iso;
-        if ((fa < 0) != (fb < 0)) {
-            for (int it = 0; it < 200; ++it) {
-                Real m = 0.5 * (a + b);
-                if (m == a || m == b) break;
-                Real fm = ref.value(ray.at(m)) - iso;
-                if ((fm < 0) == (fa < 0)) {
-                    a = m;
-                    fa = fm;
-                } else {
-                    b = m;
-                }
-            }
-            tHit = 0.5 * (a + b);
-            return true;
-        }
-        a = b;
-        fa = fb;
-    }
-    return false;
-}
-
 /// Checks that a program whose skeletons are all off @p exact takes the generic path and that
 /// its hits agree with the dense-sampling reference and with @p full's (the exact path's, when
 /// the kind is on the allow-list).
@@ -98,26 +72,26 @@ void checkGenericPath(const Tree& tree, SkeletonSet exact, bool fullIsExact) {
         Vec3 dir = r.vec(1).normalized();
         Ray ray(target - dir * (b.diagonal() + 1), dir);
         Real t1 = 2 * (b.diagonal() + 1);
-        Real tRef = 0;
-        bool gRef = referenceFirstHit(ref, iso, ray, 0, t1, 20000, tRef);
+        Real tRef = 0, step = 0;
+        bool gRef = referenceFirstHit(ref, iso, ray, 0, t1, 20000, tRef, step);
         BlobHit hOff, hFull;
         bool gOff = off.closestHit(ray, 0, t1, hOff);
         bool gFull = full.closestHit(ray, 0, t1, hFull);
         INFO("ray " << k << " reference " << gRef << " " << tRef << " off-list " << gOff << " "
                     << hOff.t << " full " << gFull << " " << hFull.t);
-        // The reference samples every 1e-4 of the ray: a graze thinner than that may be missed
+        // The reference samples every 1/20000 of the ray: a graze thinner than that may be missed
         // by it; then the path's two crossings lie within one sample.
         if (gRef != gOff) {
             std::vector<BlobHit> all;
             off.allHits(ray, 0, t1, all);
             REQUIRE(all.size() >= 2);
-            REQUIRE(all[1].t - all[0].t <= 2 * t1 / 20000);
+            REQUIRE(all[1].t - all[0].t <= 2 * step);
             continue;
         }
         REQUIRE(gOff == gFull);
         if (!gOff) continue;
         ++hits;
-        CHECK(std::fabs(hOff.t - tRef) <= 2 * t1 / 20000);
+        CHECK(std::fabs(hOff.t - tRef) <= 2 * step);
         CHECK(std::fabs(hOff.t - hFull.t) <= 1e-9 * p.scale());
         CHECK(hOff.n.dot(hFull.n) > 1 - 1e-9);
     }
