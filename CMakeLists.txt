@@ -17,6 +17,11 @@ option(BLOBTREE_BUILD_BENCHMARKS "Build the benchmarks in bench/" OFF)
 option(BLOBTREE_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
 option(BLOBTREE_NATIVE "Compile with -march=native" OFF)
 option(BLOBTREE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# The optional adapters. ON requires the package: configuring fails with a message naming it
+# when it is missing. OFF builds the core, the command line (without the commands and options
+# that need the adapter) and the tests without it.
+option(BLOBTREE_WITH_OPENVDB "Build the OpenVDB adapter blobtree::vdb (needs OpenVDB)" ON)
+option(BLOBTREE_WITH_OPENMESH "Build the OpenMesh adapter blobtree::openmesh (needs OpenMesh)" ON)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -30,6 +35,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 
 add_subdirectory(fields)
+add_subdirectory(io)
 add_subdirectory(tree)
 add_subdirectory(raymarch)
 add_subdirectory(polygonize)

@@ -11,12 +11,10 @@ blobtree_add_module(polygonize
         src/marching_cubes.cpp
         src/mesh_bvh.cpp
         src/verify.cpp
-        src/atomic_file.cpp
-    DEPS blobtree::tree blobtree::raymarch
+    DEPS blobtree::tree blobtree::raymarch blobtree::io
     PRIVATE_DEPS TBB::tbb)
 
-option(BLOBTREE_WITH_OPENVDB "Build the OpenVDB adapter blobtree::vdb" ON)
-option(BLOBTREE_WITH_OPENMESH "Build the OpenMesh adapter blobtree::openmesh" ON)
+# The adapters (options BLOBTREE_WITH_OPENVDB and BLOBTREE_WITH_OPENMESH, top level)
 if(BLOBTREE_WITH_OPENVDB)
     add_subdirectory(vdb)
 endif()

@@ -16,5 +16,5 @@ blobtree_add_module(raymarch
         src/blob_intersector.cpp
         src/render.cpp
         src/png.cpp
-    DEPS blobtree::tree
+    DEPS blobtree::tree blobtree::io
     PRIVATE_DEPS TBB::tbb PNG::PNG)

@@ -3,5 +3,5 @@ find_package(nlohmann_json 3 REQUIRED)
 
 blobtree_add_module(scene
     SOURCES src/scene_reader.cpp src/scene_writer.cpp src/scene_common.cpp
-            src/json_document.cpp src/file_util.cpp
-    DEPS blobtree::tree nlohmann_json::nlohmann_json)
+            src/json_document.cpp
+    DEPS blobtree::tree blobtree::io nlohmann_json::nlohmann_json)

@@ -15,7 +15,7 @@ function(blobtree_add_test module)
                          PROPERTIES ENVIRONMENT "BLOBTREE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
 
-set(BLOBTREE_TEST_MODULES "fields;tree;raymarch;scene;apps;polygonize" CACHE STRING
+set(BLOBTREE_TEST_MODULES "fields;io;tree;raymarch;scene;apps;polygonize" CACHE STRING
     "Test directories under tests/ to build")
 foreach(dir ${BLOBTREE_TEST_MODULES})
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)

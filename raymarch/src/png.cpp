@@ -1,13 +1,11 @@
+#include <blobtree/io/file.h>
 #include <blobtree/raymarch/render.h>
 
 #include <png.h>
 
-#include <cerrno>
 #include <cmath>
 #include <csetjmp>
 #include <cstdio>
-#include <cstring>
-#include <stdexcept>
 #include <vector>
 
 namespace blobtree {
@@ -42,23 +40,15 @@ bool encode(png_structp png, png_infop info, FILE* f, const Image& image,
 }  // namespace
 
 void writePng(const Image& image, const std::string& path) {
-    std::string tmp = path + ".tmp";
-    FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
+    AtomicFile out(path);
+    std::FILE* f = out.stream();
+    std::vector<unsigned char> row(std::size_t(image.width) * 3);
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
     png_infop info = png ? png_create_info_struct(png) : nullptr;
-    std::vector<unsigned char> row(std::size_t(image.width) * 3);
     bool ok = png && info && encode(png, info, f, image, row);
     png_destroy_write_struct(png ? &png : nullptr, info ? &info : nullptr);
-    bool closed = std::fclose(f) == 0;
-    if (!ok || !closed) {
-        std::remove(tmp.c_str());
-        throw std::runtime_error(path + ": writing the PNG failed");
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
-    }
+    if (!ok) throw IoError(path, path + ": writing the PNG failed", "writing the PNG failed");
+    out.commit();
 }
 
 }  // namespace blobtree

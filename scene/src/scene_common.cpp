@@ -26,7 +26,7 @@ std::string composeMessage(const std::string& file, const std::string& path,
 }  // namespace
 
 SceneError::SceneError(std::string file, std::string path, std::string reason)
-    : std::runtime_error(composeMessage(file, path, reason)),
+    : Error(ErrorKind::BadInput, composeMessage(file, path, reason)),
       m_file(std::move(file)),
       m_path(std::move(path)),
       m_reason(std::move(reason)) {}

@@ -1,7 +1,7 @@
 /// Scene loading: JSON text -> validated DOM -> Tree, built post-order with an explicit stack.
 
+#include <blobtree/io/file.h>
 #include <blobtree/scene/scene.h>
-#include <sys/stat.h>
 
 #include <algorithm>
 #include <array>
@@ -1017,26 +1017,6 @@ class SceneReader {
     std::uint64_t m_nodeCount = 0;
 };
 
-/// Reads all of @p in, refusing more than @p maxBytes.
-bool readAll(std::FILE* in, std::uint64_t maxBytes, std::string& out, std::string& error) {
-    char buf[1 << 16];
-    while (true) {
-        std::size_t n = std::fread(buf, 1, sizeof buf, in);
-        out.append(buf, n);
-        if (out.size() > maxBytes) {
-            error = "larger than the limit of " + std::to_string(maxBytes) + " bytes";
-            return false;
-        }
-        if (n < sizeof buf) {
-            if (std::ferror(in)) {
-                error = std::string("cannot read: ") + std::strerror(errno);
-                return false;
-            }
-            return true;
-        }
-    }
-}
-
 }  // namespace
 
 Scene parseScene(const std::string& text, const std::string& name, const SceneLimits& limits) {
@@ -1045,23 +1025,14 @@ Scene parseScene(const std::string& text, const std::string& name, const SceneLi
 }
 
 Scene loadScene(const std::string& path, const SceneLimits& limits) {
-    std::string text, error;
-    if (path == "-") {
-        if (!readAll(stdin, limits.maxFileBytes, text, error))
-            throw SceneError("<stdin>", "", error);
-        return parseScene(text, "<stdin>", limits);
+    std::string name = path == "-" ? "<stdin>" : path, text;
+    try {
+        text = path == "-" ? readStream(stdin, name, limits.maxFileBytes)
+                           : readFile(path, limits.maxFileBytes);
+    } catch (const IoError& e) {
+        throw SceneError(name, "", e.reason());
     }
-    struct stat st {};
-    if (::stat(path.c_str(), &st) != 0) {
-        throw SceneError(path, "", std::string("cannot open: ") + std::strerror(errno));
-    }
-    if (S_ISDIR(st.st_mode)) throw SceneError(path, "", "is a directory, not a scene file");
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (!f) throw SceneError(path, "", std::string("cannot open: ") + std::strerror(errno));
-    bool ok = readAll(f, limits.maxFileBytes, text, error);
-    std::fclose(f);
-    if (!ok) throw SceneError(path, "", error);
-    return parseScene(text, path, limits);
+    return parseScene(text, name, limits);
 }
 
 }  // namespace blobtree

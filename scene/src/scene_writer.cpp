@@ -11,7 +11,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
-#include "file_util.h"
+#include <blobtree/io/file.h>
 
 namespace blobtree {
 
@@ -484,7 +484,7 @@ class SceneWriter {
 std::string writeScene(const Scene& scene) { return SceneWriter(scene).write(); }
 
 void saveScene(const Scene& scene, const std::string& path) {
-    detail::writeFileAtomically(path, writeScene(scene));
+    writeFileAtomically(path, writeScene(scene));
 }
 
 }  // namespace blobtree

@@ -160,7 +160,7 @@ void writeMesh(const IndexedMesh& mesh, const std::string& path, const MeshWrite
         tm.update_face_normals();
         opt += OpenMesh::IO::Options::FaceNormal;
     }
-    AtomicFile out(path);
+    AtomicFile out(path, AtomicFileOptions{/*keepExtension=*/true});
     QuietOpenMesh quiet;
     if (!OpenMesh::IO::write_mesh(tm, out.temporaryPath(), opt, options.precision))
         throw IoError(path, "cannot write '" + path + "': OpenMesh's " + meshFormatName(format) +

@@ -1,38 +1,31 @@
 #pragma once
 /// @file errors.h
 /// Exceptions of the sampling, meshing and verification functions, and the progress callback
-/// they share. Bad option values (a voxel size <= 0, a band narrower than one voxel) throw
-/// blobtree::InvalidArgument (tree.h) naming the option.
+/// they share. All derive from blobtree::Error (fields/error.h). Bad option values (a voxel
+/// size <= 0, a band narrower than one voxel) throw blobtree::InvalidArgument naming the
+/// option; files that cannot be read or written, blobtree::IoError (io/io_error.h).
+
+#include <blobtree/fields/error.h>
+#include <blobtree/io/io_error.h>
 
 #include <functional>
-#include <stdexcept>
 #include <string>
 
 namespace blobtree {
 
-/// A file could not be read or written. what() names the path and the reason.
-class IoError : public std::runtime_error {
-public:
-    IoError(std::string path, const std::string& what)
-        : std::runtime_error(what), m_path(std::move(path)) {}
-    const std::string& path() const { return m_path; }
-
-private:
-    std::string m_path;
-};
-
 /// The request would exceed a documented limit (blocks, voxels, memory, index range). Thrown
 /// before the memory is allocated; what() says what was asked, the limit, and which option
-/// to change.
-class ResourceLimitError : public std::runtime_error {
+/// to change. Bad input: a coarser grid or a larger limit is the fix.
+class ResourceLimitError : public Error {
 public:
-    using std::runtime_error::runtime_error;
+    explicit ResourceLimitError(const std::string& what) : Error(ErrorKind::BadInput, what) {}
 };
 
-/// The progress callback asked to stop.
-class CancelledError : public std::runtime_error {
+/// The progress callback asked to stop. Of kind Internal: a caller that cancels expects it,
+/// and any other caller (the command line never cancels) meets it only through a bug.
+class CancelledError : public Error {
 public:
-    CancelledError() : std::runtime_error("cancelled") {}
+    CancelledError() : Error(ErrorKind::Internal, "cancelled") {}
 };
 
 /// Progress of a long operation. @p stage names the phase ("select", "sample", "vertices",

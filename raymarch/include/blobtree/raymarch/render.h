@@ -73,8 +73,9 @@ struct RenderStats {
 /// Renders @p program. Throws std::invalid_argument for a degenerate camera or image size.
 Image render(const Program& program, const RenderSettings& settings, RenderStats* stats = nullptr);
 
-/// Writes @p image as an 8-bit sRGB PNG. The file appears complete or not at all (written to
-/// a temporary name in the same directory, then renamed). Throws std::runtime_error.
+/// Writes @p image as an 8-bit sRGB PNG. The file appears complete or not at all (an
+/// AtomicFile: a unique temporary name in the same directory, then renamed). Throws IoError
+/// (io/io_error.h) naming the path.
 void writePng(const Image& image, const std::string& path);
 
 }  // namespace blobtree

@@ -8,6 +8,7 @@
 /// writing never recurse on the depth of the document or of the tree.
 
 #include <blobtree/fields/aabb.h>
+#include <blobtree/fields/error.h>
 #include <blobtree/fields/math.h>
 #include <blobtree/tree/tree.h>
 
@@ -21,8 +22,9 @@
 namespace blobtree {
 
 /// A refused scene. what() is one line: "<file>: <json path>: <reason>" (the path is left out
-/// for errors that concern the whole file, such as a file that cannot be read).
-class SceneError : public std::runtime_error {
+/// for errors that concern the whole file, such as a file that cannot be read). Bad input
+/// (ErrorKind::BadInput).
+class SceneError : public Error {
   public:
     SceneError(std::string file, std::string path, std::string reason);
 
