@@ -1,8 +1,5 @@
 #include "cli_common.h"
 
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
@@ -100,24 +97,8 @@ std::vector<double> parseCsvRows(const std::string& text, const std::string& nam
 std::string displayName(const std::string& path) { return path == "-" ? "<stdin>" : path; }
 
 std::string readInput(const std::string& path) {
-    std::FILE* in = stdin;
-    if (path != "-") {
-        struct stat st {};
-        if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
-            throw InputError(path + ": is a directory");
-        }
-        in = std::fopen(path.c_str(), "rb");
-        if (!in) throw InputError(path + ": cannot open: " + std::strerror(errno));
-    }
-    std::string text;
-    char buf[1 << 16];
-    std::size_t n = 0;
-    while ((n = std::fread(buf, 1, sizeof buf, in)) > 0) text.append(buf, n);
-    bool failed = std::ferror(in) != 0;
-    int err = errno;
-    if (in != stdin) std::fclose(in);
-    if (failed) throw InputError(displayName(path) + ": cannot read: " + std::strerror(err));
-    return text;
+    return path == "-" ? readStream(stdin, displayName(path), kMaxInputBytes)
+                       : readFile(path, kMaxInputBytes);
 }
 
 Scene loadSceneArgument(const std::string& path) { return loadScene(path); }
@@ -131,71 +112,44 @@ Program compileScene(const Scene& scene, const std::string& path) {
     }
 }
 
-OutputFile::OutputFile(const std::string& path) : m_path(path) {
-    if (path.empty() || path == "-") {
-        m_isStdout = true;
-        m_stream = stdout;
-        return;
-    }
-    struct stat st {};
-    if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
-        throw InputError("cannot write " + path + ": is a directory");
-    }
-    std::string pattern = path + ".tmp.XXXXXX";
-    std::vector<char> name(pattern.begin(), pattern.end());
-    name.push_back('\0');
-    int fd = ::mkstemp(name.data());
-    if (fd < 0) throw InputError("cannot write " + path + ": " + std::strerror(errno));
-    m_tmp = name.data();
-    mode_t mask = ::umask(0);
-    ::umask(mask);
-    (void)::fchmod(fd, 0666 & ~mask);
-    m_stream = ::fdopen(fd, "wb");
-    if (!m_stream) {
-        int err = errno;
-        ::close(fd);
-        ::unlink(m_tmp.c_str());
-        throw InputError("cannot write " + path + ": " + std::strerror(err));
-    }
+namespace {
+
+AtomicFileOptions outputFileOptions() {
+    AtomicFileOptions options;
+    options.allowEmpty = true;
+    return options;
 }
 
-OutputFile::~OutputFile() {
-    if (m_isStdout || m_committed) return;
-    if (m_stream) std::fclose(m_stream);
-    ::unlink(m_tmp.c_str());
+[[noreturn]] void throwStdoutError(int err) {
+    std::string reason = std::strerror(err != 0 ? err : EIO);
+    throw IoError("<stdout>", "cannot write <stdout>: " + reason, reason);
+}
+
+}  // namespace
+
+OutputFile::OutputFile(const std::string& path) {
+    if (!path.empty() && path != "-") m_file.emplace(path, outputFileOptions());
 }
 
 void OutputFile::write(const char* data, std::size_t size) {
-    if (size > 0 && std::fwrite(data, 1, size, m_stream) != size) {
-        throw InputError("cannot write " + displayName(m_path.empty() ? "-" : m_path) + ": " +
-                         std::strerror(errno));
+    if (m_file) {
+        m_file->write(data, size);
+    } else if (size > 0 && std::fwrite(data, 1, size, stdout) != size) {
+        throwStdoutError(errno);
     }
 }
 
 void OutputFile::commit() {
-    std::string name = m_isStdout ? std::string("<stdout>") : m_path;
-    if (m_isStdout) {
-        if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
-            throw InputError("cannot write " + name + ": " + std::strerror(errno));
-        }
-        m_committed = true;
-        return;
+    if (m_file) {
+        m_file->commit();
+    } else if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+        throwStdoutError(errno);
     }
-    bool ok = std::fflush(m_stream) == 0 && !std::ferror(m_stream);
-    int err = errno;
-    ok = (std::fclose(m_stream) == 0) && ok;
-    if (!ok && err == 0) err = errno;
-    m_stream = nullptr;
-    if (ok && std::rename(m_tmp.c_str(), m_path.c_str()) != 0) {
-        ok = false;
-        err = errno;
-    }
-    if (!ok) {
-        ::unlink(m_tmp.c_str());
-        m_committed = true;
-        throw InputError("cannot write " + name + ": " + std::strerror(err));
-    }
-    m_committed = true;
+}
+
+void throwMissingAdapter(const std::string& what, const char* package, const char* option) {
+    throw InputError(what + " needs " + package + ", and this blobtree was built without it (" +
+                     option + "=OFF)");
 }
 
 void appendReal17(std::string& out, double v) {

@@ -1,30 +1,45 @@
 #pragma once
 /// @file cli_common.h
-/// Shared pieces of the `blobtree` subcommands: error kinds and exit codes, input reading,
-/// output files that are never left half written, number formatting.
+/// Shared pieces of the `blobtree` subcommands: exit codes, input reading, output files that
+/// are never left half written, number formatting, the adapters this build has.
 
+#include <blobtree/fields/error.h>
+#include <blobtree/io/file.h>
 #include <blobtree/scene/scene.h>
 #include <blobtree/tree/program.h>
 
 #include <CLI/CLI.hpp>
-#include <cstdio>
 #include <functional>
-#include <stdexcept>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace blobtree::cli {
 
-/// Exit statuses of the command line.
+/// Exit statuses of the command line (those of ErrorKind for an Error).
 constexpr int kExitOk = 0;
-constexpr int kExitInternal = 1;
-constexpr int kExitBadInput = 2;
+constexpr int kExitInternal = static_cast<int>(ErrorKind::Internal);
+constexpr int kExitBadInput = static_cast<int>(ErrorKind::BadInput);
 
 /// Bad input or usage (exit status 2). The message is one line and names the file.
-class InputError : public std::runtime_error {
+class InputError : public Error {
   public:
-    using std::runtime_error::runtime_error;
+    explicit InputError(const std::string& what) : Error(ErrorKind::BadInput, what) {}
 };
+
+/// Whether this build has the OpenVDB and OpenMesh adapters (CMake options
+/// BLOBTREE_WITH_OPENVDB and BLOBTREE_WITH_OPENMESH).
+#ifndef BLOBTREE_HAVE_OPENVDB
+#define BLOBTREE_HAVE_OPENVDB 0
+#endif
+#ifndef BLOBTREE_HAVE_OPENMESH
+#define BLOBTREE_HAVE_OPENMESH 0
+#endif
+
+/// Throws the InputError for a command or option that needs an adapter this build lacks:
+/// "WHAT needs PACKAGE, and this blobtree was built without it (OPTION=OFF)".
+[[noreturn]] void throwMissingAdapter(const std::string& what, const char* package,
+                                      const char* option);
 
 /// A subcommand: its CLI11 app and what runs when it was chosen (returns the exit status).
 struct Subcommand {
@@ -44,7 +59,9 @@ void addVerifyCommand(CLI::App& parent, std::vector<Subcommand>& commands);
 /// The name of an input in messages: "<stdin>" for "-".
 std::string displayName(const std::string& path);
 
-/// All of @p path ("-": standard input). Throws InputError if it cannot be read.
+/// All of @p path ("-": standard input), at most kMaxInputBytes. Throws IoError
+/// "NAME: REASON" if it cannot be read.
+constexpr std::uint64_t kMaxInputBytes = std::uint64_t(1) << 31;
 std::string readInput(const std::string& path);
 
 /// Numbers from CSV @p text, @p columns per row, row after row. Blank lines are skipped;
@@ -61,29 +78,20 @@ Scene loadSceneArgument(const std::string& path);
 /// Compiles the scene's tree; a refusal (too large) becomes an InputError naming @p path.
 Program compileScene(const Scene& scene, const std::string& path);
 
-/// An output file written to a temporary file in the same directory and renamed onto its
-/// path by commit(); destroyed without commit, it removes the temporary file. The path "-"
-/// (or an empty one) is standard output.
+/// An output file: an AtomicFile (written under a unique temporary name beside @p path,
+/// renamed onto it by commit(), removed if never committed), or standard output for the path
+/// "-" (or an empty one). Errors are IoError "cannot write PATH: REASON".
 class OutputFile {
   public:
-    /// Throws InputError if the file cannot be created.
     explicit OutputFile(const std::string& path);
-    ~OutputFile();
-    OutputFile(const OutputFile&) = delete;
-    OutputFile& operator=(const OutputFile&) = delete;
 
-    std::FILE* stream() { return m_stream; }
     void write(const char* data, std::size_t size);
     void write(const std::string& s) { write(s.data(), s.size()); }
-    /// Flushes and moves the file into place. Throws InputError on a write error.
+    /// Flushes and moves the file into place.
     void commit();
 
   private:
-    std::string m_path;
-    std::string m_tmp;
-    std::FILE* m_stream = nullptr;
-    bool m_isStdout = false;
-    bool m_committed = false;
+    std::optional<AtomicFile> m_file;  ///< empty: standard output
 };
 
 /// Appends @p v with 17 significant digits ("%.17g"), which reads back to the same double.

@@ -1,16 +1,20 @@
 /// `blobtree mesh SCENE -o FILE.{obj,ply,stl,off}`: a triangle mesh of the isosurface.
 
+#include "cli_common.h"
+
 #include <blobtree/polygonize/errors.h>
 #include <blobtree/polygonize/marching_cubes.h>
-#include <blobtree/polygonize/atomic_file.h>
-#include <blobtree/polygonize/openmesh/mesh_io.h>
 #include <blobtree/polygonize/sampling.h>
+#if BLOBTREE_HAVE_OPENMESH
+#include <blobtree/polygonize/openmesh/mesh_io.h>
+#endif
+#if BLOBTREE_HAVE_OPENVDB
 #include <blobtree/polygonize/vdb/vdb.h>
+#endif
 
 #include <chrono>
 #include <memory>
 
-#include "cli_common.h"
 #include "progress.h"
 
 namespace blobtree::cli {
@@ -28,6 +32,12 @@ struct MeshOptions {
 };
 
 int runMesh(const MeshOptions& opt) {
+#if !BLOBTREE_HAVE_OPENMESH
+    throwMissingAdapter("mesh: writing mesh files", "OpenMesh", "BLOBTREE_WITH_OPENMESH");
+#else
+    if (!BLOBTREE_HAVE_OPENVDB && opt.method == "vdb") {
+        throwMissingAdapter("mesh --method vdb", "OpenVDB", "BLOBTREE_WITH_OPENVDB");
+    }
     Scene scene = loadSceneArgument(opt.scene);
     if (opt.voxelSize < 0 || opt.resolution < 0)
         throw InputError("--voxel-size and --resolution must be positive");
@@ -39,8 +49,8 @@ int runMesh(const MeshOptions& opt) {
     grid.voxelSize = opt.voxelSize;
     grid.resolution = opt.voxelSize > 0 ? 0 : (opt.resolution > 0 ? opt.resolution : 128);
     grid.threads = opt.threads;
-    ProgressBar bar(!opt.quiet);
-    ProgressCallback progress = [&bar](const char* stage, double f) { return bar(stage, f); };
+    ProgressReporter reporter(opt.quiet);
+    ProgressCallback progress = reporter.callback();
     auto start = std::chrono::steady_clock::now();
     IndexedMesh mesh;
     if (opt.method == "mc") {
@@ -48,6 +58,7 @@ int runMesh(const MeshOptions& opt) {
         mo.grid = grid;
         mesh = marchingCubes(program, mo, nullptr, progress);
     } else {
+#if BLOBTREE_HAVE_OPENVDB
         SampleOptions so;
         so.grid = grid;
         so.bandWidth = 1;
@@ -56,6 +67,7 @@ int runMesh(const MeshOptions& opt) {
         vo.adaptivity = opt.adaptivity;
         vo.normalsFrom = &program;
         mesh = vdbVolumeToMesh(sampled, vo);
+#endif
     }
     OpenMeshReport report;
     writeMesh(mesh, opt.output, MeshWriteOptions{}, &report);
@@ -69,6 +81,7 @@ int runMesh(const MeshOptions& opt) {
                      topo.eulerCharacteristic, seconds, opt.output.c_str());
     }
     return kExitOk;
+#endif
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "cli_common.h"
+#include "progress.h"
 #include "render_settings.h"
 
 namespace blobtree::cli {
@@ -31,32 +32,14 @@ int runRender(const RenderOptions& opt) {
         throw InputError("--width and --height must be between 1 and 16384");
     if (opt.threads < 0) throw InputError("--threads must be >= 0");
     if (opt.samples < 1 || opt.samples > 16) throw InputError("--samples must be between 1 and 16");
-    // Refuse an unwritable output before the work starts
-    {
-        std::string probe = opt.output + ".tmp";
-        std::FILE* f = std::fopen(probe.c_str(), "wb");
-        if (!f) throw InputError(opt.output + ": cannot write this file");
-        std::fclose(f);
-        std::remove(probe.c_str());
-    }
+    checkWritable(opt.output);  // refuse an unwritable output before the work starts
     Program program = compileScene(scene, opt.scene);
     RenderSettings rs = renderSettingsFor(scene, program, width, height);
     rs.threads = opt.threads;
     rs.samples = opt.samples;
     rs.shadows = !opt.noShadows;
-    if (!opt.quiet) {
-        rs.progress = [](double f) {
-            int pct = int(f * 100);
-            static int last = -1;
-            if (pct == last) return;
-            last = pct;
-            int bars = pct / 4;
-            std::fprintf(stderr, "\rrender [%.*s%*s] %3d%%", bars, "#########################",
-                         25 - bars, "", pct);
-            if (pct == 100) std::fprintf(stderr, "\n");
-            std::fflush(stderr);
-        };
-    }
+    ProgressReporter progress(opt.quiet);
+    rs.progress = progress.stageCallback("render");
     RenderStats stats;
     Image img;
     try {
@@ -64,11 +47,7 @@ int runRender(const RenderOptions& opt) {
     } catch (const std::invalid_argument& e) {
         throw InputError(displayName(opt.scene) + ": " + e.what());
     }
-    try {
-        writePng(img, opt.output);
-    } catch (const std::runtime_error& e) {
-        throw InputError(e.what());
-    }
+    writePng(img, opt.output);
     if (!opt.quiet)
         std::fprintf(stderr, "render: %dx%d, %zu rays, %.3f s -> %s\n", width, height, stats.rays,
                      stats.seconds, opt.output.c_str());

@@ -1,13 +1,15 @@
 /// `blobtree sample SCENE -o FILE.vdb`: the field in a sparse OpenVDB FloatGrid.
 
-#include <blobtree/polygonize/atomic_file.h>
+#include "cli_common.h"
+
 #include <blobtree/polygonize/errors.h>
 #include <blobtree/polygonize/sampling.h>
+#if BLOBTREE_HAVE_OPENVDB
 #include <blobtree/polygonize/vdb/vdb.h>
+#endif
 
 #include <memory>
 
-#include "cli_common.h"
 #include "progress.h"
 
 namespace blobtree::cli {
@@ -24,6 +26,9 @@ struct SampleCmdOptions {
 };
 
 int runSample(const SampleCmdOptions& opt) {
+#if !BLOBTREE_HAVE_OPENVDB
+    throwMissingAdapter("sample", "OpenVDB", "BLOBTREE_WITH_OPENVDB");
+#else
     Scene scene = loadSceneArgument(opt.scene);
     if (opt.voxelSize < 0 || opt.resolution < 0)
         throw InputError("--voxel-size and --resolution must be positive");
@@ -34,13 +39,14 @@ int runSample(const SampleCmdOptions& opt) {
     so.grid.resolution = opt.voxelSize > 0 ? 0 : (opt.resolution > 0 ? opt.resolution : 128);
     so.grid.threads = opt.threads;
     so.bandWidth = opt.band;
-    ProgressBar bar(!opt.quiet);
-    SampledGrid grid = sample(program, so, [&bar](const char* s, double f) { return bar(s, f); });
+    ProgressReporter progress(opt.quiet);
+    SampledGrid grid = sample(program, so, progress.callback());
     writeVdb(grid, opt.output, "field");
     if (!opt.quiet)
         std::fprintf(stderr, "sample: %zu blocks of 8^3 voxels, voxel size %.6g -> %s\n",
                      grid.stats.blocks, grid.transform.voxelSize, opt.output.c_str());
     return kExitOk;
+#endif
 }
 
 }  // namespace

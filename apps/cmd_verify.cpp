@@ -1,15 +1,18 @@
 /// `blobtree verify SCENE --mesh FILE`: how well a mesh matches the field, as JSON.
 
+#include "cli_common.h"
+
 #include <blobtree/polygonize/errors.h>
-#include <blobtree/polygonize/openmesh/mesh_io.h>
 #include <blobtree/polygonize/verify.h>
+#if BLOBTREE_HAVE_OPENMESH
+#include <blobtree/polygonize/openmesh/mesh_io.h>
+#endif
 
 #include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <memory>
 
-#include "cli_common.h"
 #include "progress.h"
 
 namespace blobtree::cli {
@@ -24,6 +27,11 @@ struct VerifyCmdOptions {
     bool quiet = true;
 };
 
+#if !BLOBTREE_HAVE_OPENMESH
+int runVerify(const VerifyCmdOptions&) {
+    throwMissingAdapter("verify: reading mesh files", "OpenMesh", "BLOBTREE_WITH_OPENMESH");
+}
+#else
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 int runVerify(const VerifyCmdOptions& opt) {
@@ -35,8 +43,8 @@ int runVerify(const VerifyCmdOptions& opt) {
     vo.rays = opt.rays;
     vo.seed = opt.seed;
     vo.threads = opt.threads;
-    ProgressBar bar(!opt.quiet);
-    VerifyReport r = verifyMesh(program, mesh, vo, [&bar](const char* s, double f) { return bar(s, f); });
+    ProgressReporter progress(opt.quiet);
+    VerifyReport r = verifyMesh(program, mesh, vo, progress.callback());
     nlohmann::json j;
     j["scene"] = opt.scene;
     j["mesh"] = opt.mesh;
@@ -81,6 +89,7 @@ int runVerify(const VerifyCmdOptions& opt) {
     std::fwrite(text.data(), 1, text.size(), stdout);
     return kExitOk;
 }
+#endif
 
 }  // namespace
 

@@ -4,8 +4,6 @@
 
 #include <iostream>
 
-#include <blobtree/polygonize/errors.h>
-
 #include "cli_common.h"
 
 namespace {
@@ -22,6 +20,18 @@ std::string oneLine(std::string s) {
 int report(const std::string& message, int status) {
     std::cerr << "blobtree: " << oneLine(message) << std::endl;
     return status;
+}
+
+/// The message of @p e on standard error: an invalid argument prefixed by its field, an
+/// internal error marked as such.
+std::string messageOf(const blobtree::Error& e) {
+    if (auto* invalid = dynamic_cast<const blobtree::InvalidArgument*>(&e)) {
+        return invalid->message();
+    }
+    if (e.kind() == blobtree::ErrorKind::Internal) {
+        return std::string("internal error: ") + e.what();
+    }
+    return e.what();
 }
 
 }  // namespace
@@ -52,17 +62,8 @@ int main(int argc, char** argv) {
             if (c.app->parsed()) return c.run();
         }
         return report("no subcommand given (see blobtree --help)", kExitBadInput);
-    } catch (const SceneError& e) {
-        return report(e.what(), kExitBadInput);
-    } catch (const InputError& e) {
-        return report(e.what(), kExitBadInput);
-    } catch (const IoError& e) {
-        return report(e.what(), kExitBadInput);
-    } catch (const ResourceLimitError& e) {
-        return report(e.what(), kExitBadInput);
-    } catch (const InvalidArgument& e) {
-        return report(e.field().empty() ? std::string(e.what()) : e.field() + ": " + e.what(),
-                      kExitBadInput);
+    } catch (const Error& e) {  // SceneError, InputError, IoError, InvalidArgument, ...
+        return report(messageOf(e), e.exitStatus());
     } catch (const std::bad_alloc&) {
         return report("out of memory", kExitInternal);
     } catch (const std::exception& e) {

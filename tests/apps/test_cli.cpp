@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <charconv>
 #include <cstdlib>
@@ -563,6 +564,7 @@ TEST_CASE("cli: render writes a PNG of the requested size", "[cli][render]") {
     CHECK(std::find(names.begin(), names.end(), "img.png.tmp") == names.end());
 }
 
+#if BLOBTREE_HAVE_OPENVDB && BLOBTREE_HAVE_OPENMESH
 TEST_CASE("cli: mesh, verify and sample a blob; bad input exits 2 and writes nothing", "[cli][mesh]") {
     TempDir dir;
     dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
@@ -595,3 +597,162 @@ TEST_CASE("cli: mesh, verify and sample a blob; bad input exits 2 and writes not
     CHECK(!exists(dir.file("m3.obj")));
     for (const std::string& n : dir.entries()) CHECK(n.find(".tmp") == std::string::npos);
 }
+#endif
+
+namespace {
+
+/// The lines of @p text (each ended by '\n').
+std::vector<std::string> lines(const std::string& text) {
+    std::vector<std::string> out;
+    std::istringstream in(text);
+    std::string line;
+    while (std::getline(in, line)) out.push_back(line);
+    return out;
+}
+
+/// Checks the standard error of a command run with it redirected to a file: no '\r' frames,
+/// one "STAGE: done in T s" line per stage at most, then the command's own summary line
+/// (starting with @p summary).
+void checkProgressLog(const std::string& err, const std::string& summary) {
+    INFO("stderr: " << err);
+    CHECK(err.find('\r') == std::string::npos);
+    std::vector<std::string> ls = lines(err);
+    REQUIRE(!ls.empty());
+    CHECK(ls.back().rfind(summary, 0) == 0);
+    std::vector<std::string> stages;
+    for (std::size_t i = 0; i + 1 < ls.size(); ++i) {
+        std::size_t colon = ls[i].find(": done in ");
+        REQUIRE(colon != std::string::npos);
+        CHECK(ls[i].substr(ls[i].size() - 2) == " s");
+        stages.push_back(ls[i].substr(0, colon));
+    }
+    std::vector<std::string> unique = stages;
+    std::sort(unique.begin(), unique.end());
+    unique.erase(std::unique(unique.begin(), unique.end()), unique.end());
+    CHECK(unique.size() == stages.size());
+    CHECK(stages.size() <= 4);
+}
+
+}  // namespace
+
+TEST_CASE("cli: progress on a redirected standard error is one line per stage", "[cli][progress]") {
+    TempDir dir;
+    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    Result r = run(dir, "render s.json -o img.png --width 64 --height 48");
+    REQUIRE(r.status == 0);
+    checkProgressLog(r.err, "render: 64x48, ");
+    CHECK(r.err.find("render: done in ") == 0);
+    r = run(dir, "render s.json -o img.png --width 64 --height 48 --quiet");
+    REQUIRE(r.status == 0);
+    CHECK(r.err.empty());
+#if BLOBTREE_HAVE_OPENVDB
+    // sample used to write a "\r" frame for every percent of every stage into the log
+    r = run(dir, "sample s.json -o f.vdb --resolution 64");
+    REQUIRE(r.status == 0);
+    checkProgressLog(r.err, "sample: ");
+    CHECK(r.err.find("sample: done in ") != std::string::npos);
+    r = run(dir, "sample s.json -o f.vdb --resolution 64 --quiet");
+    REQUIRE(r.status == 0);
+    CHECK(r.err.empty());
+#endif
+#if BLOBTREE_HAVE_OPENMESH
+    r = run(dir, "mesh s.json -o m.obj --resolution 32");
+    REQUIRE(r.status == 0);
+    checkProgressLog(r.err, "mesh: ");
+    r = run(dir, "mesh s.json -o m.obj --resolution 32 --quiet");
+    REQUIRE(r.status == 0);
+    CHECK(r.err.empty());
+    r = run(dir, "verify s.json --mesh m.obj --rays 64 --progress");
+    REQUIRE(r.status == 0);
+    CHECK(r.err.find('\r') == std::string::npos);
+    CHECK(lines(r.err).size() <= 4);
+    r = run(dir, "verify s.json --mesh m.obj --rays 64");
+    REQUIRE(r.status == 0);
+    CHECK(r.err.empty());
+#endif
+}
+
+TEST_CASE("cli: render leaves a file under the old fixed temporary name alone", "[cli][render]") {
+    TempDir dir;
+    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    dir.write("out.png.tmp", "not mine");
+    Result r = run(dir, "render s.json -o out.png --width 16 --height 16 --quiet");
+    REQUIRE(r.status == 0);
+    CHECK(readFile(dir.file("out.png.tmp")) == "not mine");
+    CHECK(readFile(dir.file("out.png")).compare(1, 3, "PNG") == 0);
+    CHECK(dir.entries() == std::vector<std::string>{"out.png", "out.png.tmp", "s.json"});
+    // Refused input leaves both as they were
+    std::string png = readFile(dir.file("out.png"));
+    r = run(dir, "render s.json -o out.png --samples 99 --quiet");
+    CHECK(r.status == 2);
+    CHECK(readFile(dir.file("out.png")) == png);
+    CHECK(readFile(dir.file("out.png.tmp")) == "not mine");
+}
+
+TEST_CASE("cli: two renders to one path both succeed with one whole image", "[cli][render]") {
+    TempDir dir;
+    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    const char* sizes[2] = {"--width 120 --height 90", "--width 90 --height 120"};
+    std::string alone[2];
+    for (int i = 0; i < 2; ++i) {
+        Result r = run(dir, std::string("render s.json -o alone.png --quiet ") + sizes[i]);
+        REQUIRE(r.status == 0);
+        alone[i] = readFile(dir.file("alone.png"));
+    }
+    for (int round = 0; round < 3; ++round) {
+        std::string cmd = "cd '" + dir.path() + "' || exit 1; ";
+        for (int i = 0; i < 2; ++i) {
+            cmd += "( '" BLOBTREE_EXE "' render s.json -o same.png --quiet " +
+                   std::string(sizes[i]) + " 2> err" + std::to_string(i) + "; echo $? > status" +
+                   std::to_string(i) + " ) & ";
+        }
+        cmd += "wait";
+        REQUIRE(std::system(cmd.c_str()) == 0);
+        for (int i = 0; i < 2; ++i) {
+            CHECK(readFile(dir.file("status" + std::to_string(i))) == "0\n");
+            CHECK(readFile(dir.file("err" + std::to_string(i))).empty());
+        }
+        std::string result = readFile(dir.file("same.png"));
+        CHECK((result == alone[0] || result == alone[1]));
+    }
+    for (const std::string& n : dir.entries()) CHECK(n.find(".tmp") == std::string::npos);
+}
+
+#if !BLOBTREE_HAVE_OPENVDB || !BLOBTREE_HAVE_OPENMESH
+TEST_CASE("cli: commands that need a missing adapter exit 2 and write nothing", "[cli][adapters]") {
+    TempDir dir;
+    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    dir.write("m.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    struct Case {
+        const char* args;
+        const char* message;
+    };
+    std::vector<Case> cases;
+#if !BLOBTREE_HAVE_OPENVDB
+    cases.push_back({"sample s.json -o f.vdb",
+                     "blobtree: sample needs OpenVDB, and this blobtree was built without it "
+                     "(BLOBTREE_WITH_OPENVDB=OFF)\n"});
+#if BLOBTREE_HAVE_OPENMESH
+    cases.push_back({"mesh s.json -o out.obj --method vdb",
+                     "blobtree: mesh --method vdb needs OpenVDB, and this blobtree was built "
+                     "without it (BLOBTREE_WITH_OPENVDB=OFF)\n"});
+#endif
+#endif
+#if !BLOBTREE_HAVE_OPENMESH
+    cases.push_back({"mesh s.json -o out.obj",
+                     "blobtree: mesh: writing mesh files needs OpenMesh, and this blobtree was "
+                     "built without it (BLOBTREE_WITH_OPENMESH=OFF)\n"});
+    cases.push_back({"verify s.json --mesh m.obj",
+                     "blobtree: verify: reading mesh files needs OpenMesh, and this blobtree was "
+                     "built without it (BLOBTREE_WITH_OPENMESH=OFF)\n"});
+#endif
+    for (const Case& c : cases) {
+        Result r = run(dir, c.args);
+        INFO(c.args);
+        CHECK(r.status == 2);
+        CHECK(r.err == c.message);
+        CHECK(r.out.empty());
+        CHECK(dir.entries() == std::vector<std::string>{"m.obj", "s.json"});
+    }
+}
+#endif
