@@ -1,9 +1,10 @@
 # blobtree::openmesh: IndexedMesh <-> OpenMesh TriMesh, OBJ/PLY/STL/OFF through OpenMesh's IO.
+# Built when BLOBTREE_WITH_OPENMESH is ON; then OpenMesh is required.
 find_package(OpenMesh QUIET)
 if(NOT OpenMesh_FOUND)
-    message(STATUS "OpenMesh not found: blobtree::openmesh is not built "
-                   "(-DBLOBTREE_WITH_OPENMESH=OFF silences this)")
-    return()
+    message(FATAL_ERROR "BLOBTREE_WITH_OPENMESH is ON but OpenMesh was not found. Install it "
+                        "(Debian: libopenmesh-dev), set OpenMesh_DIR, or configure with "
+                        "-DBLOBTREE_WITH_OPENMESH=OFF.")
 endif()
 blobtree_add_module(openmesh
     SOURCES src/openmesh.cpp
