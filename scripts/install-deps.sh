@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages blobtree needs to build and test (root, or sudo).
 set -euo pipefail
-packages=(build-essential cmake pkg-config libeigen3-dev libopenvdb-dev libopenmesh-dev catch2
-          nlohmann-json3-dev libcli11-dev libtbb-dev libpng-dev libboost-iostreams-dev)
+packages=(build-essential cmake ccache pkg-config libeigen3-dev libopenvdb-dev libopenmesh-dev
+          catch2 nlohmann-json3-dev libcli11-dev libtbb-dev libpng-dev libboost-iostreams-dev)
 missing=()
 for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
