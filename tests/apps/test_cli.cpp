@@ -601,6 +601,9 @@ TEST_CASE("cli: mesh, verify and sample a blob; bad input exits 2 and writes not
 
 namespace {
 
+/// A wyvill point of radius 2 at the origin: the surface is the sphere of radius 1.
+const char* kUnitSphere = R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})";
+
 /// The lines of @p text (each ended by '\n').
 std::vector<std::string> lines(const std::string& text) {
     std::vector<std::string> out;
@@ -637,7 +640,7 @@ void checkProgressLog(const std::string& err, const std::string& summary) {
 
 TEST_CASE("cli: progress on a redirected standard error is one line per stage", "[cli][progress]") {
     TempDir dir;
-    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    dir.write("s.json", kUnitSphere);
     Result r = run(dir, "render s.json -o img.png --width 64 --height 48");
     REQUIRE(r.status == 0);
     checkProgressLog(r.err, "render: 64x48, ");
@@ -674,7 +677,7 @@ TEST_CASE("cli: progress on a redirected standard error is one line per stage", 
 
 TEST_CASE("cli: render leaves a file under the old fixed temporary name alone", "[cli][render]") {
     TempDir dir;
-    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    dir.write("s.json", kUnitSphere);
     dir.write("out.png.tmp", "not mine");
     Result r = run(dir, "render s.json -o out.png --width 16 --height 16 --quiet");
     REQUIRE(r.status == 0);
@@ -691,7 +694,7 @@ TEST_CASE("cli: render leaves a file under the old fixed temporary name alone", 
 
 TEST_CASE("cli: two renders to one path both succeed with one whole image", "[cli][render]") {
     TempDir dir;
-    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    dir.write("s.json", kUnitSphere);
     const char* sizes[2] = {"--width 120 --height 90", "--width 90 --height 120"};
     std::string alone[2];
     for (int i = 0; i < 2; ++i) {
@@ -721,7 +724,7 @@ TEST_CASE("cli: two renders to one path both succeed with one whole image", "[cl
 #if !BLOBTREE_HAVE_OPENVDB || !BLOBTREE_HAVE_OPENMESH
 TEST_CASE("cli: commands that need a missing adapter exit 2 and write nothing", "[cli][adapters]") {
     TempDir dir;
-    dir.write("s.json", R"({"root": {"type": "point", "center": [0, 0, 0], "radius": 2}})");
+    dir.write("s.json", kUnitSphere);
     dir.write("m.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     struct Case {
         const char* args;
