@@ -77,7 +77,8 @@ inline void normRatios(const Cell& c, Real p, Range& rx, Range& ry) {
     }
     auto f = [p](Real q) { return std::pow(1 + std::pow(q, p), -1 / p); };  // decreasing
     rx = Range{f(qhi), f(qlo)};
-    ry = Range{f(1 / qlo), f(1 / qhi)};
+    auto inverse = [](Real q) { return q == 0 ? kInfinity : 1 / q; };  // q >= 0
+    ry = Range{f(inverse(qlo)), f(inverse(qhi))};
     // Rounding of pow and of the divisions
     Real w = gamma(8);
     rx = Range{rx.lo * (1 - w), std::min(Real(1), rx.hi * (1 + w))};

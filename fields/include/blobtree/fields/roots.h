@@ -105,7 +105,11 @@ Real refineRoot(Real a, Real b, Real fa, Real fb, F&& f, Real tolerance,
         } else {
             ++sinceHalving;
         }
-        // Newton step; f' = 0 or NaN sends it out of the bracket (a bisection follows)
+        // Newton step; f' = 0 gives none, and f' = NaN sends it out of the bracket: both bisect
+        if (dfx == 0) {
+            x = mid;
+            continue;
+        }
         const Real next = x - fx / dfx;
         if (next == x) {
             if (std::fabs(dfx) < kInfinity) return x;
