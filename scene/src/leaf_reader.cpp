@@ -1,7 +1,6 @@
 #include "leaf_reader.h"
 
 #include <algorithm>
-#include <cstring>
 #include <initializer_list>
 #include <limits>
 #include <utility>
@@ -33,7 +32,10 @@ class ParameterReader {
     void number(const char* name, Real& x) const { x = m_in.requireReal(m_obj, m_w, name); }
 
     void numbers(const char* name, Real* first, std::size_t count) const {
-        m_in.numbers(value(name), m_w.key(name), first, count, !isCoefficients(name));
+        m_in.numbers(value(name), m_w.key(name), first, count, true);
+    }
+    void coefficients(const char* name, Real* first, std::size_t count) const {
+        m_in.numbers(value(name), m_w.key(name), first, count, false);
     }
 
     void terms(const char* name, std::vector<PolynomialTerm>& out) const {
@@ -47,10 +49,6 @@ class ParameterReader {
     }
 
   private:
-    /// Coefficients (a quadric's, a polynomial's) need only be finite; every other number of a
-    /// leaf is limited in magnitude.
-    static bool isCoefficients(const char* name) { return std::strcmp(name, "coefficients") == 0; }
-
     const json& value(const char* name) const { return m_in.require(m_obj, m_w, name); }
 
     /// A term [c, i, j, k]: any finite coefficient, powers in [0, maxPolynomialPower].

@@ -42,6 +42,7 @@ struct KeyCollector {
     }
     void number(const char* name, Real) { keys.push_back(name); }
     void numbers(const char* name, const Real*, std::size_t) { keys.push_back(name); }
+    void coefficients(const char* name, const Real*, std::size_t) { keys.push_back(name); }
     void terms(const char* name, const std::vector<PolynomialTerm>&) { keys.push_back(name); }
 };
 

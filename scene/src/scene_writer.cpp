@@ -74,6 +74,9 @@ struct ParameterWriter {
         key(name);
         appendNumbers(out, first, count);
     }
+    void coefficients(const char* name, const Real* first, std::size_t count) {
+        numbers(name, first, count);
+    }
     /// Terms [c, i, j, k], the powers as integers.
     void terms(const char* name, const std::vector<PolynomialTerm>& ts) {
         key(name);

@@ -53,6 +53,7 @@ struct SampleFiller {
         for (std::size_t i = 0; i < count; ++i)
             first[i] = (1 + static_cast<Real>(i)) / static_cast<Real>(count + 1) + 1.0 / 49;
     }
+    void coefficients(const char* name, Real* first, std::size_t count) { numbers(name, first, count); }
     void terms(const char*, std::vector<PolynomialTerm>& ts) {
         ts = {{1, 2, 0, 0}, {1, 0, 2, 0}, {1, 0, 0, 2}, {-1, 0, 0, 0}};
     }
@@ -85,6 +86,9 @@ struct Recorder {
     void number(const char* name, Real x) { add(name).push_back(x); }
     void numbers(const char* name, const Real* first, std::size_t count) {
         add(name).assign(first, first + count);
+    }
+    void coefficients(const char* name, const Real* first, std::size_t count) {
+        numbers(name, first, count);
     }
     void terms(const char* name, const std::vector<PolynomialTerm>& ts) {
         std::vector<Real>& out = add(name);

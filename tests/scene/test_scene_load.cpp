@@ -379,3 +379,17 @@ TEST_CASE("framingCamera sees the whole box", "[scene]") {
     CHECK(std::asin(r / d) <= 0.5 * 40 * kPi / 180);
     CHECK(d > r);
 }
+
+TEST_CASE("quadric coefficients need only be finite; a shape's other numbers are limited",
+          "[scene]") {
+    // The limit on every leaf number but coefficients (SceneLimits::maxMagnitude)
+    const Real big = 1e200;
+    REQUIRE(big > SceneLimits().maxMagnitude);
+    std::string quadric = "{\"root\": {\"type\": \"quadric\", \"coefficients\": [1, 1, 1, 0, 0, 0, 0, 0, 0, -" +
+                          std::string("1e200") + "]}}";
+    Scene s = parseScene(quadric, "q.json");
+    CHECK(s.root.node().shape().coefficients[9] == -big);
+    std::string exponents =
+        "{\"root\": {\"type\": \"superellipsoid\", \"exponents\": [1, 1e200]}}";
+    CHECK_THROWS_WITH(parseScene(exponents, "e.json"), Catch::Contains("root.exponents[1]"));
+}

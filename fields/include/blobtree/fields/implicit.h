@@ -84,7 +84,8 @@ struct ImplicitShape {
     /// Visits the parameters of @p s's type in the scene format's names and order, for the
     /// scene reader (Self non-const: v fills them) and writer (Self const: v writes them):
     /// v.point(name, p); v.number(name, x); v.numbers(name, first, count) (an array of count
-    /// numbers); v.terms(name, terms). The list of shape types and their names is in
+    /// numbers, limited in magnitude like every number of a leaf); v.coefficients(name, first,
+    /// count) (an array of count numbers that need only be finite); v.terms(name, terms). The list of shape types and their names is in
     /// leaf_kinds.h.
     template <typename Self, typename V>
     static void parameters(Self& s, V& v) {
@@ -104,7 +105,7 @@ struct ImplicitShape {
             case ShapeType::Cylinder: v.number("radius", s.radius); return;
             case ShapeType::Paraboloid:
             case ShapeType::Hyperboloid: return;
-            case ShapeType::Quadric: v.numbers("coefficients", s.coefficients.data(), 10); return;
+            case ShapeType::Quadric: v.coefficients("coefficients", s.coefficients.data(), 10); return;
             case ShapeType::Superellipsoid: v.numbers("exponents", s.exponents.data(), 2); return;
             case ShapeType::Supertoroid:
                 v.number("major", s.major);

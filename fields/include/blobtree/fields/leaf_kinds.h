@@ -77,24 +77,27 @@ constexpr const char* shapeName(ShapeType t) {
                : "unknown";
 }
 
-/// The skeleton type with scene name @p name; false if there is none.
-inline bool skeletonTypeFromName(std::string_view name, SkeletonType& t) {
-    for (std::size_t i = 0; i < kSkeletonTypeCount; ++i)
-        if (name == detail::kSkeletonNames[i]) {
-            t = static_cast<SkeletonType>(i);
+namespace detail {
+/// The index of @p name in @p names[0..count); false if it is not there.
+template <typename Kind>
+bool kindFromName(std::string_view name, const char* const* names, std::size_t count, Kind& k) {
+    for (std::size_t i = 0; i < count; ++i)
+        if (name == names[i]) {
+            k = static_cast<Kind>(i);
             return true;
         }
     return false;
 }
+}  // namespace detail
+
+/// The skeleton type with scene name @p name; false if there is none.
+inline bool skeletonTypeFromName(std::string_view name, SkeletonType& t) {
+    return detail::kindFromName(name, detail::kSkeletonNames, kSkeletonTypeCount, t);
+}
 
 /// The implicit shape type with scene name @p name; false if there is none.
 inline bool shapeTypeFromName(std::string_view name, ShapeType& t) {
-    for (std::size_t i = 0; i < kShapeTypeCount; ++i)
-        if (name == detail::kShapeNames[i]) {
-            t = static_cast<ShapeType>(i);
-            return true;
-        }
-    return false;
+    return detail::kindFromName(name, detail::kShapeNames, kShapeTypeCount, t);
 }
 
 /// A type as a value, for dispatch over kinds: f(KindTag<S>{}) is called with the kind's type.
