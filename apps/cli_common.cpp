@@ -169,4 +169,18 @@ void addSceneArgument(CLI::App& sub, std::string& scene) {
     sub.add_option("scene", scene, "Scene file (JSON); - reads standard input")->required();
 }
 
+void addMethodOption(CLI::App& sub, std::string& method) {
+    sub.add_option("--method", method,
+                   "Ray intersection: auto (default; exact where the tree allows: polynomial "
+                   "spans of point blobs, interval CSG of implicit shapes), exact (the same), "
+                   "generic (interval-bounded bisection everywhere)")
+        ->check(CLI::IsMember({"auto", "exact", "generic"}));
+}
+
+IntersectMethod intersectMethodFromName(const std::string& method) {
+    if (method == "generic") return IntersectMethod::Generic;
+    if (method == "exact") return IntersectMethod::Exact;
+    return IntersectMethod::Auto;
+}
+
 }  // namespace blobtree::cli

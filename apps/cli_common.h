@@ -5,6 +5,7 @@
 
 #include <blobtree/fields/error.h>
 #include <blobtree/io/file.h>
+#include <blobtree/raymarch/blob_intersector.h>
 #include <blobtree/scene/scene.h>
 #include <blobtree/tree/program.h>
 
@@ -102,5 +103,10 @@ void appendReal17Columns(std::string& out, const Vec3& v);
 
 /// Adds the required positional SCENE argument (a JSON file, "-" for standard input).
 void addSceneArgument(CLI::App& sub, std::string& scene);
+
+/// Adds `--method auto|exact|generic` (the ray intersection path) to @p sub.
+void addMethodOption(CLI::App& sub, std::string& method);
+/// The IntersectMethod of a `--method` value checked by addMethodOption.
+IntersectMethod intersectMethodFromName(const std::string& method);
 
 }  // namespace blobtree::cli

@@ -22,6 +22,7 @@ struct RenderOptions {
     int samples = 1;
     bool quiet = false;
     bool noShadows = false;
+    std::string method = "auto";
 };
 
 int runRender(const RenderOptions& opt) {
@@ -38,6 +39,7 @@ int runRender(const RenderOptions& opt) {
     rs.threads = opt.threads;
     rs.samples = opt.samples;
     rs.shadows = !opt.noShadows;
+    rs.intersect.method = intersectMethodFromName(opt.method);
     ProgressReporter progress(opt.quiet);
     rs.progress = progress.stageCallback("render");
     RenderStats stats;
@@ -70,6 +72,7 @@ void addRenderCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     sub->add_option("--samples", opt->samples, "Samples per pixel along each axis (1..16)");
     sub->add_flag("--no-shadows", opt->noShadows, "No shadow rays");
     sub->add_flag("--quiet,-q", opt->quiet, "No progress on standard error");
+    addMethodOption(*sub, opt->method);
     commands.push_back(Subcommand{sub, [opt] { return runRender(*opt); }});
 }
 

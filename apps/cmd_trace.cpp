@@ -22,6 +22,7 @@ struct TraceOptions {
     std::string output = "-";
     std::string normals = "central";
     double tolerance = 1e-12;
+    std::string method = "auto";
 };
 
 int runTrace(const TraceOptions& opt) {
@@ -44,6 +45,7 @@ int runTrace(const TraceOptions& opt) {
     IntersectOptions io;
     io.analyticNormals = opt.normals == "analytic";
     io.tolerance = opt.tolerance;
+    io.method = intersectMethodFromName(opt.method);
     BlobIntersector bi(program, io);
 
     OutputFile out(opt.output);
@@ -89,6 +91,7 @@ void addTraceCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
         ->check(CLI::IsMember({"analytic", "central"}));
     sub->add_option("--tolerance", opt->tolerance,
                     "Hits are refined to this fraction of the scene's size (default 1e-12)");
+    addMethodOption(*sub, opt->method);
     commands.push_back(Subcommand{sub, [opt] { return runTrace(*opt); }});
 }
 

@@ -75,8 +75,11 @@ public:
     /// Every crossing in (tMin, tMax), front to back (normals included).
     void allHits(const Ray& ray, Real tMin, Real tMax, std::vector<BlobHit>& hits);
 
-    /// True if this intersector uses the exact path for its program.
+    /// True if this intersector uses the exact polynomial path for its program.
     bool exact() const { return m_exact; }
+    /// True if this intersector traces the program by exact interval CSG (implicit shapes
+    /// under max, min, difference and transforms; see csg_scene.h).
+    bool exactCsg() const { return m_csgExact; }
     const RayStats& stats() const { return m_stats; }
     void resetStats() { m_stats = RayStats(); }
     const Program& program() const { return m_program; }
@@ -116,6 +119,7 @@ private:
     Evaluator m_local;  ///< on programs specialised to short ray segments
     std::unique_ptr<RaySpans> m_spans;
     bool m_exact = false;
+    bool m_csgExact = false;
     AABB m_clip;
     Real m_scale = 1;
     RayStats m_stats;
