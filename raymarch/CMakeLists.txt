@@ -14,6 +14,7 @@ blobtree_add_module(raymarch
         src/ray_intervals.cpp
         src/shape_intervals.cpp
         src/blob_intersector.cpp
+        src/csg_scene.cpp
         src/render.cpp
         src/png.cpp
     DEPS blobtree::tree blobtree::io

@@ -1,5 +1,6 @@
 #include <blobtree/fields/roots.h>
 #include <blobtree/raymarch/blob_intersector.h>
+#include <blobtree/raymarch/csg_scene.h>
 #include <blobtree/raymarch/slab.h>
 
 #include <algorithm>
@@ -87,13 +88,24 @@ int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool fi
 // Intersector
 
 BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions& options)
+    : BlobIntersector(program, options,
+                      options.method == IntersectMethod::Auto ||
+                              options.method == IntersectMethod::Exact
+                          ? CsgScene::build(program)
+                          : nullptr) {}
+
+BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions& options,
+                                 std::shared_ptr<const CsgScene> csg)
     : m_program(program),
       m_options(options),
       m_eval(program),
       m_local(program),
       m_scale(program.scale()) {
     bool wantExact = options.method == IntersectMethod::Auto || options.method == IntersectMethod::Exact;
-    if (wantExact && isPiecewisePolynomial(program, options.exactSkeletons)) {
+    if (wantExact && csg) {
+        m_csg = std::make_unique<CsgTracer>(std::move(csg), options);
+        m_csgExact = true;
+    } else if (wantExact && isPiecewisePolynomial(program, options.exactSkeletons)) {
         m_exact = true;
         m_spans = std::make_unique<RaySpans>(program);
     }
@@ -108,6 +120,20 @@ BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions&
 }
 
 BlobIntersector::~BlobIntersector() = default;
+
+RayStats BlobIntersector::stats() const {
+    RayStats s = m_stats;
+    if (m_csg) {
+        s.shapeTests = m_csg->shapeTests();
+        s.evaluations += m_csg->blobEvaluations();
+    }
+    return s;
+}
+
+void BlobIntersector::resetStats() {
+    m_stats = RayStats();
+    if (m_csg) m_csg->resetStats();
+}
 
 Real BlobIntersector::field(Evaluator& eval, const Ray& ray, Real t) {
     ++m_stats.evaluations;
@@ -141,6 +167,12 @@ bool BlobIntersector::trace(const Ray& ray, Real tMin, Real tMax, Mode mode,
         case IntersectMethod::FixedStep:
             return mode == Mode::All ? false : traceFixed(ray, t0, t1, hit);
         default: break;
+    }
+    if (m_csg) {
+        CsgTracer::Query q = mode == Mode::Closest ? CsgTracer::Query::Closest
+                             : mode == Mode::Any   ? CsgTracer::Query::Any
+                                                   : CsgTracer::Query::All;
+        return m_csg->trace(ray, t0, t1, tMin, tMax, q, all, hit);
     }
     bool found = m_exact ? traceExact(ray, t0, t1, mode, all, hit)
                          : traceGeneric(ray, t0, t1, mode, all, hit);

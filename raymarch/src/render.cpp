@@ -1,3 +1,4 @@
+#include <blobtree/raymarch/csg_scene.h>
 #include <blobtree/raymarch/render.h>
 
 #include <tbb/enumerable_thread_specific.h>
@@ -26,7 +27,8 @@ Ray PinholeCamera::ray(Real x, Real y, int width, int height) const {
 namespace {
 
 struct ThreadState {
-    explicit ThreadState(const Program& p, const IntersectOptions& o) : intersector(p, o) {}
+    ThreadState(const Program& p, const IntersectOptions& o, const std::shared_ptr<const CsgScene>& csg)
+        : intersector(p, o, csg) {}
     BlobIntersector intersector;
     std::size_t rays = 0, hits = 0, shadowRays = 0;
 };
@@ -101,7 +103,11 @@ Image render(const Program& program, const RenderSettings& s, RenderStats* stats
     const int nTiles = tilesX * tilesY;
     std::atomic<int> done{0};
     std::mutex progressMutex;
-    tbb::enumerable_thread_specific<ThreadState> states(program, s.intersect);
+    // The CSG plan (if the tree has one) is built once and shared by the threads
+    std::shared_ptr<const CsgScene> csg;
+    if (s.intersect.method == IntersectMethod::Auto || s.intersect.method == IntersectMethod::Exact)
+        csg = CsgScene::build(program);
+    tbb::enumerable_thread_specific<ThreadState> states(program, s.intersect, csg);
 
     auto renderTile = [&](int ti) {
         ThreadState& ts = states.local();

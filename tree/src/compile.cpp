@@ -485,6 +485,7 @@ const AABB& Program::support() const { return m_data->support; }
 const AABB& Program::extent() const { return m_data->extent; }
 Real Program::scale() const { return m_data->scale; }
 Real Program::lipschitz() const { return m_data->lipschitz; }
+const Tree& Program::tree() const { return m_data->tree; }
 
 ProgramStats Program::stats() const {
     ProgramStats s;
@@ -521,6 +522,12 @@ Program compile(const Tree& tree, const FieldParams& params, const CompileOption
     auto data = std::make_shared<detail::ProgramData>(compiler.run(tree));
     data->bounds = solidBounds(tree, params.iso, params);
     data->support = zeroSupport(tree, params);
+    bool csgRoot = tree.type() == NodeType::Implicit || tree.type() == NodeType::Max ||
+                   tree.type() == NodeType::Min || tree.type() == NodeType::Difference ||
+                   tree.type() == NodeType::Transform;
+    bool hasImplicit = false;
+    for (const auto& tape : data->tapes) hasImplicit = hasImplicit || !tape->implicits.empty();
+    if (csgRoot && hasImplicit) data->tree = tree;
     Program program(data);
     // Global Lipschitz bound: over the zero support (the field is 0 outside), else over the
     // solid's bounds.

@@ -144,6 +144,10 @@ struct ProgramData {
     AABB bounds, support, extent;
     Real scale = 1;
     Real lipschitz = kInfinity;
+    /// The compiled tree, kept where a ray path may trace it by exact CSG (the root is an
+    /// implicit shape or a max, min, difference or transform over a tree holding one); empty
+    /// otherwise and in specialised programs.
+    Tree tree;
 };
 
 /// Builds the runs and, for groups of more than @p bvhAbove members, the BVH of a group whose

@@ -2,7 +2,10 @@
 /// @file blob_intersector.h
 /// Ray intersection with the isosurface {f = iso} of a compiled BlobTree.
 ///
-/// Two paths:
+/// Three paths:
+/// - exact CSG: where the tree's top is implicit shapes under max, min, difference and
+///   transforms (csg_scene.h): exact interval lists of the shapes merged along the ray, with
+///   the leaves' exact normals; blob subtrees met there take one of the two paths below;
 /// - exact: where the field along the ray is a piecewise polynomial (sums of point primitives
 ///   with `poly` or `wyvill` kernels, see ray_spans.h), each span's polynomial is solved by
 ///   recursive isolation between its critical points (Yuksel 2022), then polished on the field;
@@ -21,9 +24,13 @@
 
 namespace blobtree {
 
+class CsgScene;
+class CsgTracer;
+
 enum class IntersectMethod : std::uint8_t {
     Auto,         ///< exact where it applies, generic otherwise
-    Exact,        ///< piecewise polynomial (falls back to generic where it does not apply)
+    Exact,        ///< the same as Auto: piecewise polynomial spans, interval CSG of implicit
+                  ///< shapes (csg_scene.h), generic where neither applies
     Generic,      ///< interval-bounded bracketing
     SphereTrace,  ///< baseline: steps |f - iso| / L with the global Lipschitz bound L
     FixedStep     ///< baseline: fixed steps, bisection on a sign change (can miss thin parts)
@@ -60,12 +67,17 @@ struct RayStats {
     std::size_t evaluations = 0;  ///< field values (and gradients) computed
     std::size_t bounds = 0;       ///< interval bounds computed
     std::size_t spans = 0;        ///< polynomial spans built (exact path)
+    std::size_t shapeTests = 0;   ///< exact ray tests of implicit shapes (CSG path)
 };
 
 /// Holds per-thread scratch; make one per thread. The Program is shared.
 class BlobIntersector {
 public:
     explicit BlobIntersector(const Program& program, const IntersectOptions& options = {});
+    /// With the CSG plan of @p program built once and shared between threads (see
+    /// CsgScene::build; null: none, the other paths).
+    BlobIntersector(const Program& program, const IntersectOptions& options,
+                    std::shared_ptr<const CsgScene> csg);
     ~BlobIntersector();
 
     /// Closest crossing with tMin < t < tMax, with its normal and error bound.
@@ -80,8 +92,9 @@ public:
     /// True if this intersector traces the program by exact interval CSG (implicit shapes
     /// under max, min, difference and transforms; see csg_scene.h).
     bool exactCsg() const { return m_csgExact; }
-    const RayStats& stats() const { return m_stats; }
-    void resetStats() { m_stats = RayStats(); }
+    /// Work counters; the CSG path's blob leaves' evaluations count in evaluations.
+    RayStats stats() const;
+    void resetStats();
     const Program& program() const { return m_program; }
 
     /// Origin for a secondary ray leaving @p hit: offset along the normal by the hit's error
@@ -118,6 +131,7 @@ private:
     Evaluator m_eval;
     Evaluator m_local;  ///< on programs specialised to short ray segments
     std::unique_ptr<RaySpans> m_spans;
+    std::unique_ptr<CsgTracer> m_csg;
     bool m_exact = false;
     bool m_csgExact = false;
     AABB m_clip;

@@ -70,6 +70,10 @@ public:
     /// bounds() (+inf if neither is bounded).
     Real lipschitz() const;
     ProgramStats stats() const;
+    /// The tree this program was compiled from, where its root is an implicit shape or a max,
+    /// min, difference or transform over a tree with an implicit shape (what exact ray CSG can
+    /// trace); an invalid Tree otherwise, and for specialised programs.
+    const Tree& tree() const;
 
     const detail::ProgramData& data() const { return *m_data; }
     explicit Program(std::shared_ptr<const detail::ProgramData> d) : m_data(std::move(d)) {}

@@ -1,0 +1,643 @@
+#include <blobtree/raymarch/blob_intersector.h>
+#include <blobtree/raymarch/csg_scene.h>
+#include <blobtree/raymarch/shape_intervals.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <unordered_map>
+
+namespace blobtree {
+
+// ---------------------------------------------------------------------------------------------
+// Building the plan
+
+namespace {
+
+/// Thrown inside the builder when the CSG nesting exceeds CsgScene::kMaxDepth.
+struct TooDeep {};
+
+bool isCsgOperator(NodeType t) {
+    return t == NodeType::Max || t == NodeType::Min || t == NodeType::Difference ||
+           t == NodeType::Transform;
+}
+
+/// A solid's box widened so that no crossing of its surface lies on it: by 1e-7 of its size
+/// and of its distance from the origin (the slab test's rounding is far below that).
+AABB cullBox(const AABB& b) {
+    if (!b.isFinite()) return b;
+    Real m = 1e-7 * (b.diagonal() + b.lo.cwiseAbs().cwiseMax(b.hi.cwiseAbs()).maxCoeff()) +
+             std::numeric_limits<Real>::min();
+    return b.inflated(m);
+}
+
+}  // namespace
+
+class CsgBuilder {
+  public:
+    explicit CsgBuilder(CsgScene& s) : m_s(s) {}
+
+    std::uint32_t build(const Tree& t, int depth) {
+        if (depth > CsgScene::kMaxDepth) throw TooDeep{};
+        auto found = m_memo.find(t.id());
+        if (found != m_memo.end()) return found->second;
+        std::uint32_t index = 0;
+        const Node& n = t.node();
+        if (n.type == NodeType::Implicit) {
+            index = shapeNode(n.shape());
+        } else if (!isCsgOperator(n.type) || !hasImplicit(t)) {
+            index = blobNode(t);
+        } else if (n.type == NodeType::Transform) {
+            // Compose a chain of transforms into one
+            Affine worldFromChild = n.transform().worldFromChild;
+            Tree child = n.children[0];
+            while (child.type() == NodeType::Transform) {
+                worldFromChild = worldFromChild * child.node().transform().worldFromChild;
+                child = child.children()[0];
+            }
+            std::uint32_t c = build(child, depth + 1);
+            index = transformNode(worldFromChild, c);
+        } else {
+            CsgScene::Kind kind = n.type == NodeType::Max   ? CsgScene::Kind::Union
+                                  : n.type == NodeType::Min ? CsgScene::Kind::Intersection
+                                                            : CsgScene::Kind::Difference;
+            std::vector<std::uint32_t> kids;
+            flatten(t, n.type, depth, kids, true);
+            index = operatorNode(kind, kids);
+        }
+        m_memo.emplace(t.id(), index);
+        return index;
+    }
+
+  private:
+    /// True if the tree has an implicit leaf reachable through max, min, difference and
+    /// transform nodes only (the part this path traces).
+    bool hasImplicit(const Tree& t) {
+        auto found = m_hasImplicit.find(t.id());
+        if (found != m_hasImplicit.end()) return found->second;
+        bool result = false;
+        if (t.type() == NodeType::Implicit) {
+            result = true;
+        } else if (isCsgOperator(t.type())) {
+            // Iterative over the CSG part (it may be a deep chain)
+            std::vector<const Node*> stack{&t.node()};
+            std::unordered_map<const Node*, bool> seen;
+            while (!stack.empty() && !result) {
+                const Node* n = stack.back();
+                stack.pop_back();
+                if (!seen.emplace(n, true).second) continue;
+                for (const Tree& c : n->children) {
+                    if (c.type() == NodeType::Implicit) {
+                        result = true;
+                        break;
+                    }
+                    if (isCsgOperator(c.type())) stack.push_back(&c.node());
+                }
+            }
+        }
+        m_hasImplicit.emplace(t.id(), result);
+        return result;
+    }
+
+    /// Children of an n-ary max or min, or the operands of a difference, with nested nodes of
+    /// the same operator merged in: max(max(a, b), c) = max(a, b, c), and a left-nested
+    /// difference (a - b) - c = a - (b, c).
+    void flatten(const Tree& t, NodeType op, int depth, std::vector<std::uint32_t>& kids,
+                 bool top) {
+        if (depth > CsgScene::kMaxDepth) throw TooDeep{};
+        const std::vector<Tree>& children = t.children();
+        for (std::size_t i = 0; i < children.size(); ++i) {
+            const Tree& c = children[i];
+            bool merge = c.type() == op && hasImplicit(c) &&
+                         (op != NodeType::Difference || (i == 0 && top));
+            if (merge)
+                flatten(c, op, depth + 1, kids, op == NodeType::Difference);
+            else
+                kids.push_back(build(c, depth + 1));
+        }
+    }
+
+    std::uint32_t add(const CsgScene::Node& node) {
+        m_s.m_nodes.push_back(node);
+        return std::uint32_t(m_s.m_nodes.size() - 1);
+    }
+
+    static void setBox(CsgScene::Node& node, const AABB& box) {
+        node.empty = box.empty();
+        node.bounded = box.isFinite();
+        node.box = node.bounded ? cullBox(box) : (node.empty ? AABB() : AABB::entire());
+        node.cull = node.bounded;
+    }
+
+    std::uint32_t shapeNode(const ImplicitShape& shape) {
+        CsgScene::Node node;
+        node.kind = CsgScene::Kind::Shape;
+        node.payload = std::uint32_t(m_s.m_shapes.size());
+        m_s.m_shapes.push_back(shape);
+        setBox(node, shape.bounds());
+        if (shape.type == ShapeType::Sphere || shape.type == ShapeType::Cube) node.cull = false;
+        return add(node);
+    }
+
+    std::uint32_t blobNode(const Tree& t) {
+        CsgScene::Node node;
+        node.kind = CsgScene::Kind::Blob;
+        node.payload = std::uint32_t(m_s.m_blobs.size());
+        m_s.m_blobs.push_back(compile(t, m_s.m_program.params()));
+        const Program& p = m_s.m_blobs.back();
+        setBox(node, p.bounds());
+        return add(node);
+    }
+
+    std::uint32_t transformNode(const Affine& worldFromChild, std::uint32_t child) {
+        CsgScene::Node node;
+        node.kind = CsgScene::Kind::Transform;
+        node.payload = std::uint32_t(m_s.m_transforms.size());
+        CsgScene::Transform tr;
+        tr.localFromParent = worldFromChild.inverse();
+        tr.normalMap = tr.localFromParent.A.transpose();
+        tr.worldNorm = worldFromChild.A.norm();
+        m_s.m_transforms.push_back(tr);
+        const CsgScene::Node& c = m_s.m_nodes[child];
+        AABB box = c.empty ? AABB() : c.bounded ? c.box.transformed(worldFromChild) : AABB::entire();
+        setBox(node, box);
+        node.cull = false;
+        node.first = std::uint32_t(m_s.m_children.size());
+        node.count = 1;
+        m_s.m_children.push_back(child);
+        return add(node);
+    }
+
+    std::uint32_t operatorNode(CsgScene::Kind kind, const std::vector<std::uint32_t>& kids) {
+        CsgScene::Node node;
+        node.kind = kind;
+        node.payload = CsgScene::kNoBvh;
+        AABB box;
+        if (kind == CsgScene::Kind::Union) {
+            bool unbounded = false;
+            for (std::uint32_t k : kids) {
+                const CsgScene::Node& c = m_s.m_nodes[k];
+                if (c.empty) continue;
+                if (!c.bounded) unbounded = true;
+                else box.extend(c.box);
+            }
+            if (unbounded) box = AABB::entire();
+        } else if (kind == CsgScene::Kind::Intersection) {
+            box = AABB::entire();
+            for (std::uint32_t k : kids) {
+                const CsgScene::Node& c = m_s.m_nodes[k];
+                box = c.empty ? AABB() : box.intersection(c.box);
+            }
+        } else {
+            const CsgScene::Node& a = m_s.m_nodes[kids[0]];
+            box = a.empty ? AABB() : a.box;
+        }
+        setBox(node, box);
+        node.first = std::uint32_t(m_s.m_children.size());
+        node.count = std::uint32_t(kids.size());
+        m_s.m_children.insert(m_s.m_children.end(), kids.begin(), kids.end());
+        if (kind == CsgScene::Kind::Union && kids.size() >= 4) node.payload = unionBvh(kids);
+        return add(node);
+    }
+
+    /// A BVH over the bounded children (median split on the longest axis of the centres,
+    /// two children per leaf).
+    std::uint32_t unionBvh(const std::vector<std::uint32_t>& kids) {
+        CsgScene::Bvh bvh;
+        std::vector<std::uint32_t> items;
+        for (std::uint32_t k : kids) {
+            const CsgScene::Node& c = m_s.m_nodes[k];
+            if (c.empty) continue;
+            (c.bounded ? items : bvh.unbounded).push_back(k);
+        }
+        bvh.items = items;
+        if (!items.empty()) buildBvh(bvh, 0, std::uint32_t(items.size()));
+        m_s.m_bvhs.push_back(std::move(bvh));
+        return std::uint32_t(m_s.m_bvhs.size() - 1);
+    }
+
+    void buildBvh(CsgScene::Bvh& bvh, std::uint32_t begin, std::uint32_t end) {
+        std::uint32_t at = std::uint32_t(bvh.nodes.size());
+        bvh.nodes.emplace_back();
+        AABB box, centres;
+        for (std::uint32_t i = begin; i < end; ++i) {
+            const AABB& b = m_s.m_nodes[bvh.items[i]].box;
+            box.extend(b);
+            centres.extend(b.center());
+        }
+        bvh.nodes[at].box = box;
+        if (end - begin <= 2) {
+            bvh.nodes[at].first = begin;
+            bvh.nodes[at].count = end - begin;
+            return;
+        }
+        Vec3 ext = centres.extent();
+        int axis = ext.x() >= ext.y() && ext.x() >= ext.z() ? 0 : (ext.y() >= ext.z() ? 1 : 2);
+        std::uint32_t mid = begin + (end - begin) / 2;
+        std::nth_element(bvh.items.begin() + begin, bvh.items.begin() + mid,
+                         bvh.items.begin() + end, [&](std::uint32_t a, std::uint32_t b) {
+                             return m_s.m_nodes[a].box.center()[axis] <
+                                    m_s.m_nodes[b].box.center()[axis];
+                         });
+        buildBvh(bvh, begin, mid);
+        bvh.nodes[at].first = std::uint32_t(bvh.nodes.size());
+        bvh.nodes[at].count = 0;
+        buildBvh(bvh, mid, end);
+    }
+
+    CsgScene& m_s;
+    std::unordered_map<const Node*, std::uint32_t> m_memo;
+    std::unordered_map<const Node*, bool> m_hasImplicit;
+};
+
+std::shared_ptr<const CsgScene> CsgScene::build(const Program& program) {
+    if (!program.valid() || !program.tree().valid()) return nullptr;
+    auto scene = std::make_shared<CsgScene>(program);
+    CsgBuilder builder(*scene);
+    try {
+        scene->m_root = builder.build(program.tree(), 0);
+    } catch (const TooDeep&) {
+        return nullptr;
+    }
+    return scene;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tracing
+
+namespace {
+
+/// Which surface an interval end lies on: an index into the ray's surface references, with
+/// kFlip set where the end is a subtrahend's surface seen from the other side, or kNone for
+/// an end made by clipping the ray (no surface).
+constexpr std::uint32_t kFlip = 0x80000000u;
+constexpr std::uint32_t kNone = 0x7fffffffu;
+
+inline std::uint32_t flipped(std::uint32_t tag) { return tag == kNone ? kNone : tag ^ kFlip; }
+
+struct TaggedInterval {
+    Real t0, t1;
+    std::uint32_t s0, s1;
+};
+using TaggedList = SmallVector<TaggedInterval, 4>;
+
+/// The earlier of two starts (or the later of two ends) when they are equal: prefer the one
+/// on a surface.
+inline std::uint32_t tieTag(std::uint32_t a, std::uint32_t b) { return a != kNone ? a : b; }
+
+/// a union b into out (all sorted and disjoint; touching intervals merge).
+void unionOf(const TaggedList& a, const TaggedList& b, TaggedList& out) {
+    out.clear();
+    std::size_t i = 0, j = 0;
+    while (i < a.size() || j < b.size()) {
+        TaggedInterval next;
+        if (j >= b.size() || (i < a.size() && a[i].t0 < b[j].t0)) {
+            next = a[i++];
+        } else if (i >= a.size() || b[j].t0 < a[i].t0) {
+            next = b[j++];
+        } else {  // equal starts
+            next = a[i].t1 >= b[j].t1 ? a[i] : b[j];
+            next.s0 = tieTag(a[i].s0, b[j].s0);
+            if (a[i].t1 == b[j].t1) next.s1 = tieTag(a[i].s1, b[j].s1);
+            ++i;
+            ++j;
+        }
+        if (!out.empty() && next.t0 <= out.back().t1) {
+            TaggedInterval& last = out.back();
+            if (next.t1 > last.t1) {
+                last.t1 = next.t1;
+                last.s1 = next.s1;
+            } else if (next.t1 == last.t1) {
+                last.s1 = tieTag(last.s1, next.s1);
+            }
+        } else {
+            out.push_back(next);
+        }
+    }
+}
+
+/// a intersection b into out; zero-length pieces are dropped.
+void intersectionOf(const TaggedList& a, const TaggedList& b, TaggedList& out) {
+    out.clear();
+    std::size_t i = 0, j = 0;
+    while (i < a.size() && j < b.size()) {
+        const TaggedInterval& x = a[i];
+        const TaggedInterval& y = b[j];
+        TaggedInterval r;
+        if (x.t0 > y.t0) {
+            r.t0 = x.t0;
+            r.s0 = x.s0;
+        } else if (y.t0 > x.t0) {
+            r.t0 = y.t0;
+            r.s0 = y.s0;
+        } else {
+            r.t0 = x.t0;
+            r.s0 = tieTag(x.s0, y.s0);
+        }
+        if (x.t1 < y.t1) {
+            r.t1 = x.t1;
+            r.s1 = x.s1;
+        } else if (y.t1 < x.t1) {
+            r.t1 = y.t1;
+            r.s1 = y.s1;
+        } else {
+            r.t1 = x.t1;
+            r.s1 = tieTag(x.s1, y.s1);
+        }
+        if (r.t0 < r.t1) out.push_back(r);
+        if (x.t1 < y.t1) ++i;
+        else if (y.t1 < x.t1) ++j;
+        else {
+            ++i;
+            ++j;
+        }
+    }
+}
+
+/// a minus b into out: the cut ends are b's surfaces, flipped; zero-length pieces dropped.
+void differenceOf(const TaggedList& a, const TaggedList& b, TaggedList& out) {
+    out.clear();
+    std::size_t j = 0;
+    for (const TaggedInterval& x : a) {
+        Real cur = x.t0;
+        std::uint32_t curTag = x.s0;
+        while (j < b.size() && b[j].t1 < cur) ++j;
+        std::size_t k = j;
+        for (; k < b.size() && b[k].t0 <= x.t1; ++k) {
+            const TaggedInterval& y = b[k];
+            if (y.t0 > cur) out.push_back(TaggedInterval{cur, y.t0, curTag, flipped(y.s0)});
+            if (y.t1 > cur) {
+                cur = std::max(cur, y.t1);
+                curTag = flipped(y.s1);
+            }
+            if (y.t1 > x.t1) break;
+        }
+        if (cur < x.t1) out.push_back(TaggedInterval{cur, x.t1, curTag, x.s1});
+    }
+}
+
+}  // namespace
+
+/// One ray's scratch: its frames (the ray in each transformed space it entered), the surfaces
+/// its intervals' ends refer to, and the hits of blob leaves.
+struct CsgTracer::Scratch {
+    struct Frame {
+        Ray ray;
+        RaySlabData slab;
+        Mat3 normalMap;     ///< world gradient = normalMap * local gradient
+        Real worldNorm = 1; ///< bound on |d world / d local|
+    };
+    struct Surface {
+        std::uint32_t frame;
+        std::uint32_t shape;  ///< index into shapes, or kNone for a blob hit
+        std::uint32_t blobHit;
+    };
+    std::vector<Frame> frames;
+    std::vector<Surface> surfaces;
+    std::vector<BlobHit> blobHits;
+    std::vector<BlobHit> hitScratch;
+    RayIntervals plain;
+};
+
+CsgTracer::CsgTracer(std::shared_ptr<const CsgScene> scene, const IntersectOptions& options)
+    : m_scene(std::move(scene)), m_s(std::make_unique<Scratch>()) {
+    m_scale = m_scene->program().scale();
+    m_tolerance = options.tolerance;
+    for (const Program& p : m_scene->blobs()) {
+        m_blobs.push_back(std::make_unique<BlobIntersector>(p, options));
+        m_blobEval.emplace_back(p);
+    }
+}
+
+CsgTracer::~CsgTracer() = default;
+
+std::size_t CsgTracer::blobEvaluations() const {
+    std::size_t n = 0;
+    for (const auto& b : m_blobs) n += b->stats().evaluations;
+    return n;
+}
+
+void CsgTracer::resetStats() {
+    m_shapeTests = 0;
+    for (auto& b : m_blobs) b->resetStats();
+}
+
+namespace detail {
+
+/// The recursive walk of the plan for one ray (depth bounded by CsgScene::kMaxDepth).
+template <typename ScratchT>
+struct CsgWalker {
+    const CsgScene& scene;
+    ScratchT& s;
+    std::vector<std::unique_ptr<BlobIntersector>>& blobs;
+    std::vector<Evaluator>& blobEval;
+    std::size_t& shapeTests;
+
+    std::uint32_t surface(std::uint32_t frame, std::uint32_t shape, std::uint32_t blobHit) {
+        s.surfaces.push_back({frame, shape, blobHit});
+        return std::uint32_t(s.surfaces.size() - 1);
+    }
+
+    void eval(std::uint32_t ni, std::uint32_t frame, Real lo, Real hi, TaggedList& out) {
+        out.clear();
+        const CsgScene::Node& n = scene.nodes()[ni];
+        if (n.empty || !(lo <= hi)) return;
+        if (n.cull) {
+            const auto& f = s.frames[frame];
+            Real b0 = 0, b1 = 0;
+            if (!intersectAABB(f.ray, f.slab, n.box, lo, hi, b0, b1)) return;
+            lo = b0;
+            hi = b1;
+        }
+        const std::uint32_t* kids = scene.childList().data() + n.first;
+        switch (n.kind) {
+            case CsgScene::Kind::Shape: {
+                ++shapeTests;
+                s.plain.clear();
+                shapeIntervals(s.frames[frame].ray, scene.shapes()[n.payload], lo, hi, s.plain);
+                if (s.plain.empty()) return;
+                std::uint32_t tag = surface(frame, n.payload, 0);
+                for (const RayInterval& iv : s.plain)
+                    out.push_back(TaggedInterval{iv.t0, iv.t1, iv.t0 <= lo ? kNone : tag,
+                                                 iv.t1 >= hi ? kNone : tag});
+                return;
+            }
+            case CsgScene::Kind::Blob:
+                blob(n, frame, lo, hi, out);
+                return;
+            case CsgScene::Kind::Transform: {
+                const CsgScene::Transform& tr = scene.transforms()[n.payload];
+                typename ScratchT::Frame f;
+                {
+                    const auto& parent = s.frames[frame];
+                    f.ray = Ray(tr.localFromParent.apply(parent.ray.o),
+                                tr.localFromParent.applyLinear(parent.ray.d));
+                    f.normalMap = parent.normalMap * tr.normalMap;
+                    f.worldNorm = parent.worldNorm * tr.worldNorm;
+                }
+                f.slab = RaySlabData(f.ray);
+                s.frames.push_back(f);
+                eval(kids[0], std::uint32_t(s.frames.size() - 1), lo, hi, out);
+                return;
+            }
+            case CsgScene::Kind::Union: {
+                TaggedList part, merged;
+                auto addChild = [&](std::uint32_t c) {
+                    eval(c, frame, lo, hi, part);
+                    if (part.empty()) return;
+                    if (out.empty()) {
+                        std::swap(out, part);
+                        return;
+                    }
+                    unionOf(out, part, merged);
+                    std::swap(out, merged);
+                };
+                if (n.payload == CsgScene::kNoBvh) {
+                    for (std::uint32_t i = 0; i < n.count; ++i) addChild(kids[i]);
+                    return;
+                }
+                const CsgScene::Bvh& bvh = scene.bvhs()[n.payload];
+                for (std::uint32_t c : bvh.unbounded) addChild(c);
+                if (bvh.nodes.empty()) return;
+                std::uint32_t stack[64];
+                int sp = 0;
+                std::uint32_t at = 0;
+                for (;;) {
+                    const CsgScene::Bvh::Node& bn = bvh.nodes[at];
+                    const auto& f = s.frames[frame];
+                    Real b0 = 0, b1 = 0;
+                    if (intersectAABB(f.ray, f.slab, bn.box, lo, hi, b0, b1)) {
+                        if (bn.count > 0) {
+                            for (std::uint32_t i = 0; i < bn.count; ++i)
+                                addChild(bvh.items[bn.first + i]);
+                        } else {
+                            stack[sp++] = bn.first;
+                            at = at + 1;
+                            continue;
+                        }
+                    }
+                    if (sp == 0) break;
+                    at = stack[--sp];
+                }
+                return;
+            }
+            case CsgScene::Kind::Intersection:
+            case CsgScene::Kind::Difference: {
+                bool inter = n.kind == CsgScene::Kind::Intersection;
+                eval(kids[0], frame, lo, hi, out);
+                TaggedList part, merged;
+                for (std::uint32_t i = 1; i < n.count && !out.empty(); ++i) {
+                    // The result lies within the first operand's span
+                    Real l = std::max(lo, out[0].t0), h = std::min(hi, out.back().t1);
+                    eval(kids[i], frame, l, h, part);
+                    if (inter) {
+                        intersectionOf(out, part, merged);
+                        std::swap(out, merged);
+                    } else if (!part.empty()) {
+                        differenceOf(out, part, merged);
+                        std::swap(out, merged);
+                    }
+                }
+                return;
+            }
+        }
+    }
+
+    /// A blob leaf's intervals from its crossings in (lo, hi) and its field at lo.
+    void blob(const CsgScene::Node& n, std::uint32_t frame, Real lo, Real hi, TaggedList& out) {
+        const Ray ray = s.frames[frame].ray;
+        BlobIntersector& bi = *blobs[n.payload];
+        s.hitScratch.clear();
+        bi.allHits(ray, lo, hi, s.hitScratch);
+        bool inside;
+        if (!s.hitScratch.empty()) {
+            inside = !s.hitScratch.front().entering;
+        } else {
+            Real mid = finitePointIn(lo, hi);
+            inside = blobEval[n.payload].value(ray.at(mid)) > bi.program().params().iso;
+        }
+        Real start = lo;
+        std::uint32_t startTag = kNone;
+        for (const BlobHit& h : s.hitScratch) {
+            s.blobHits.push_back(h);
+            std::uint32_t tag = surface(frame, kNone, std::uint32_t(s.blobHits.size() - 1));
+            if (h.entering && !inside) {
+                start = h.t;
+                startTag = tag;
+                inside = true;
+            } else if (!h.entering && inside) {
+                if (h.t > start) out.push_back(TaggedInterval{start, h.t, startTag, tag});
+                inside = false;
+            }
+        }
+        if (inside && hi > start) out.push_back(TaggedInterval{start, hi, startTag, kNone});
+    }
+};
+
+}  // namespace detail
+
+bool CsgTracer::trace(const Ray& ray, Real lo, Real hi, Real tMin, Real tMax, Query query,
+                      std::vector<BlobHit>* all, BlobHit* hit) {
+    Scratch& s = *m_s;
+    s.frames.clear();
+    s.surfaces.clear();
+    s.blobHits.clear();
+    Scratch::Frame world;
+    world.ray = ray;
+    world.slab = RaySlabData(ray);
+    world.normalMap = Mat3::Identity();
+    s.frames.push_back(world);
+    TaggedList list;
+    detail::CsgWalker<Scratch> walker{*m_scene, s, m_blobs, m_blobEval, m_shapeTests};
+    walker.eval(m_scene->root(), 0, lo, hi, list);
+
+    auto finish = [&](Real t, std::uint32_t tag, bool entering, BlobHit& h) {
+        h.t = t;
+        h.p = ray.at(t);
+        h.entering = entering;
+        if (query == Query::Any) return;
+        const Scratch::Surface& sf = s.surfaces[tag & ~kFlip];
+        const Scratch::Frame& f = s.frames[sf.frame];
+        Vec3 gw;
+        Real dist;
+        if (sf.shape != kNone) {
+            Vec3 g;
+            Real F = m_scene->shapes()[sf.shape].valueAndGradient(f.ray.at(t), g);
+            gw = f.normalMap * g;
+            Real gn = gw.norm();
+            dist = gn > 0 ? std::fabs(F) / gn : 0;
+        } else {
+            const BlobHit& bh = s.blobHits[sf.blobHit];
+            gw = f.normalMap * bh.n;
+            dist = bh.error * f.worldNorm;
+        }
+        Real gn = gw.norm();
+        h.n = gn > 0 ? Vec3(gw / gn) : Vec3(-ray.d.normalized());
+        if (tag & kFlip) h.n = -h.n;
+        Real pRound = gamma(3) * (ray.o.cwiseAbs().maxCoeff() + std::fabs(t) * ray.d.cwiseAbs().maxCoeff());
+        h.error = dist + pRound + m_tolerance * m_scale;
+    };
+
+    bool found = false;
+    for (const TaggedInterval& iv : list) {
+        for (int e = 0; e < 2; ++e) {
+            Real t = e == 0 ? iv.t0 : iv.t1;
+            std::uint32_t tag = e == 0 ? iv.s0 : iv.s1;
+            if (!(t > tMin) || tag == kNone) continue;
+            if (!(t < tMax)) return found;
+            if (query == Query::All) {
+                BlobHit h;
+                finish(t, tag, e == 0, h);
+                all->push_back(h);
+                found = true;
+                continue;
+            }
+            finish(t, tag, e == 0, *hit);
+            return true;
+        }
+    }
+    return found;
+}
+
+}  // namespace blobtree
