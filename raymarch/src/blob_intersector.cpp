@@ -117,6 +117,12 @@ BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions&
         m_clip = program.extent().inflated(program.extent().diagonal());
         if (program.bounds().empty()) m_clip = AABB();
     }
+    // Widen the clip so that no surface lies on it: a crossing at the clip's entry (a cube's
+    // face, which is its own bounds) would be a zero of f at the start, which bracketing does
+    // not report, and the CSG path marks interval ends on its range's ends as made by clipping
+    if (m_clip.isFinite())
+        m_clip = m_clip.inflated(1e-7 * (m_clip.diagonal() +
+                                         m_clip.lo.cwiseAbs().cwiseMax(m_clip.hi.cwiseAbs()).maxCoeff()));
 }
 
 BlobIntersector::~BlobIntersector() = default;

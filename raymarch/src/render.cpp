@@ -13,15 +13,31 @@
 
 namespace blobtree {
 
+namespace {
+
+/// A camera's basis and image-plane scale, computed once for every ray of an image.
+struct CameraRays {
+    CameraRays(const PinholeCamera& c, int width, int height) : eye(c.eye), w(width), h(height) {
+        forward = (c.target - c.eye).normalized();
+        right = forward.cross(c.up).normalized();
+        trueUp = right.cross(forward);
+        tanHalf = std::tan(0.5 * c.fovDeg * kPi / 180);
+        aspect = Real(width) / Real(height);
+    }
+    Ray ray(Real x, Real y) const {
+        Real sx = (2 * x / w - 1) * tanHalf * aspect;
+        Real sy = (1 - 2 * y / h) * tanHalf;
+        return Ray(eye, forward + sx * right + sy * trueUp);
+    }
+    Vec3 eye, forward, right, trueUp;
+    Real tanHalf, aspect;
+    int w, h;
+};
+
+}  // namespace
+
 Ray PinholeCamera::ray(Real x, Real y, int width, int height) const {
-    Vec3 forward = (target - eye).normalized();
-    Vec3 right = forward.cross(up).normalized();
-    Vec3 trueUp = right.cross(forward);
-    Real tanHalf = std::tan(0.5 * fovDeg * kPi / 180);
-    Real aspect = Real(width) / Real(height);
-    Real sx = (2 * x / width - 1) * tanHalf * aspect;
-    Real sy = (1 - 2 * y / height) * tanHalf;
-    return Ray(eye, forward + sx * right + sy * trueUp);
+    return CameraRays(*this, width, height).ray(x, y);
 }
 
 namespace {
@@ -108,6 +124,7 @@ Image render(const Program& program, const RenderSettings& s, RenderStats* stats
     if (s.intersect.method == IntersectMethod::Auto || s.intersect.method == IntersectMethod::Exact)
         csg = CsgScene::build(program);
     tbb::enumerable_thread_specific<ThreadState> states(program, s.intersect, csg);
+    const CameraRays camera(s.camera, s.width, s.height);
 
     auto renderTile = [&](int ti) {
         ThreadState& ts = states.local();
@@ -119,7 +136,7 @@ Image render(const Program& program, const RenderSettings& s, RenderStats* stats
                 for (int sy = 0; sy < s.samples; ++sy)
                     for (int sx = 0; sx < s.samples; ++sx) {
                         Real px = x + (sx + 0.5) / s.samples, py = y + (sy + 0.5) / s.samples;
-                        c += shade(ts, s, lights, s.camera.ray(px, py, s.width, s.height));
+                        c += shade(ts, s, lights, camera.ray(px, py));
                     }
                 c /= Real(s.samples * s.samples);
                 float* p = &img.rgb[3 * (std::size_t(y) * s.width + x)];
