@@ -2,6 +2,7 @@
 #include <blobtree/polygonize/mesh_bvh.h>
 #include <blobtree/polygonize/verify.h>
 #include <blobtree/raymarch/blob_intersector.h>
+#include <blobtree/raymarch/csg_scene.h>
 #include <blobtree/raymarch/slab.h>
 #include <blobtree/tree/tree.h>
 
@@ -315,8 +316,10 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
         });
         IntersectOptions io;
         io.minFeature = options.rayMinFeature;
+        // One CSG plan (if the tree has one) for all threads
+        const std::shared_ptr<const CsgScene> csg = CsgScene::build(program);
         tbb::enumerable_thread_specific<std::unique_ptr<BlobIntersector>> intersectors(
-            [&] { return std::make_unique<BlobIntersector>(program, io); });
+            [&] { return std::make_unique<BlobIntersector>(program, io, csg); });
         // The field's first hit (an unbounded solid is traced within the clip box only)
         auto fieldHit = [&](const Ray& ray, Real& t) {
             if (options.fieldRays == FieldRayMethod::IntervalBisection)

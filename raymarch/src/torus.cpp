@@ -92,6 +92,37 @@ bool insideTorus(const TorusQuartic& tq, Real major, Real minor, Real s) {
     return sqr(major - rho) + p.z() * p.z() < minor * minor;
 }
 
+/// True if the chord [sLo, sHi] of @p tq, within the slab |z| <= minor, lies inside the hole
+/// or outside the outer cylinder of the torus (the thick cylinder that holds it, as POV-Ray
+/// tests before its quartic), each by a relative margin of 1e-9: the torus has no point there.
+bool missesThickCylinder(const TorusQuartic& tq, Real major, Real minor) {
+    const Vec3& o = tq.o;
+    const Vec3& d = tq.d;
+    Real zMax = minor * (1 + 1e-9);
+    Real s0 = tq.sLo, s1 = tq.sHi;
+    if (d.z() != 0) {
+        Real a = (-zMax - o.z()) / d.z(), b = (zMax - o.z()) / d.z();
+        if (a > b) std::swap(a, b);
+        s0 = std::max(s0, a);
+        s1 = std::min(s1, b);
+    } else if (std::fabs(o.z()) > zMax) {
+        return true;
+    }
+    if (!(s0 <= s1)) return true;
+    // rho^2(s) = w + 2 e s + h s^2, convex in s
+    Real h = d.x() * d.x() + d.y() * d.y();
+    Real e = o.x() * d.x() + o.y() * d.y();
+    Real w = o.x() * o.x() + o.y() * o.y();
+    auto rho2 = [&](Real s) { return w + s * (2 * e + s * h); };
+    Real r0 = rho2(s0), r1 = rho2(s1);
+    Real inner = major - minor;
+    if (inner > 0 && std::max(r0, r1) < inner * inner * (1 - 1e-9)) return true;
+    Real sv = h > 0 ? std::min(std::max(-e / h, s0), s1) : s0;
+    Real rMin = std::min({r0, r1, rho2(sv)});
+    Real outer = major + minor;
+    return rMin > outer * outer * (1 + 1e-9);
+}
+
 }  // namespace
 
 bool torusQuartic(const Ray& ray, Real major, Real minor, TorusQuartic& tq) {
@@ -124,6 +155,7 @@ bool torusQuartic(const Ray& ray, Real major, Real minor, TorusQuartic& tq) {
     Real h = d.x() * d.x() + d.y() * d.y();
     Real e = o.x() * d.x() + o.y() * d.y();
     Real w = o.x() * o.x() + o.y() * o.y();
+    if (missesThickCylinder(tq, major, std::fabs(minor))) return false;
     Real fourR2 = 4 * major * major;
     tq.c[4] = dd * dd;
     tq.c[3] = 4 * dd * g;

@@ -45,7 +45,9 @@ struct TorusQuartic {
     Real sLo = 0, sHi = 0;        ///< chord of the bounding sphere, in s
 };
 
-/// Builds the quartic. @return false if the ray misses the bounding sphere (no crossings).
+/// Builds the quartic. @return false if the ray misses the bounding sphere, or its part in the
+/// slab |z| <= minor stays inside the hole (rho < major - minor) or outside the outer
+/// cylinder (rho > major + minor), with a relative margin of 1e-9 (no crossings then).
 bool torusQuartic(const Ray& ray, Real major, Real minor, TorusQuartic& tq);
 
 /// All crossings (unrestricted t, ascending; tangent double roots may appear twice).
