@@ -13,6 +13,7 @@ blobtree_add_test(raymarch
         test_blob_intersector.cpp
         test_blob_features.cpp
         test_exact_allow_list.cpp
+        test_csg_exact.cpp
     DEPS blobtree::raymarch)
 # __float128 references use sqrtq and friends
 target_link_libraries(test_raymarch PRIVATE quadmath)
