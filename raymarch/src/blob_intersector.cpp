@@ -120,6 +120,10 @@ BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions&
     // Widen the clip so that no surface lies on it: a crossing at the clip's entry (a cube's
     // face, which is its own bounds) would be a zero of f at the start, which bracketing does
     // not report, and the CSG path marks interval ends on its range's ends as made by clipping
+    // A solid with neither bounds nor extent (only unbounded leaves): the CSG path traces the
+    // whole ray, its leaves' tests being exact on any range; the others have nothing to clip to
+    m_unclipped = m_csg && !program.bounds().isFinite() && !program.extent().isFinite() &&
+                  !program.bounds().empty();
     if (m_clip.isFinite())
         m_clip = m_clip.inflated(1e-7 * (m_clip.diagonal() +
                                          m_clip.lo.cwiseAbs().cwiseMax(m_clip.hi.cwiseAbs()).maxCoeff()));
@@ -165,8 +169,9 @@ bool BlobIntersector::trace(const Ray& ray, Real tMin, Real tMax, Mode mode,
                             std::vector<BlobHit>* all, BlobHit* hit) {
     ++m_stats.rays;
     if (!ray.o.allFinite() || !ray.d.allFinite() || !(ray.d.squaredNorm() > 0)) return false;
-    Real t0, t1;
-    if (m_clip.empty() || !intersectAABB(ray, m_clip, tMin, tMax, t0, t1)) return false;
+    Real t0 = tMin, t1 = tMax;
+    if (!m_unclipped && (m_clip.empty() || !intersectAABB(ray, m_clip, tMin, tMax, t0, t1)))
+        return false;
     switch (m_options.method) {
         case IntersectMethod::SphereTrace:
             return mode == Mode::All ? false : traceSphere(ray, t0, t1, hit);

@@ -458,9 +458,16 @@ struct CsgWalker {
                 shapeIntervals(s.frames[frame].ray, scene.shapes()[n.payload], lo, hi, s.plain);
                 if (s.plain.empty()) return;
                 std::uint32_t tag = surface(frame, n.payload, 0);
+                // Ends at the range's ends are made by clipping. The shape tests map their
+                // own parameter back to t, so such an end may be a few ulps off lo or hi;
+                // no surface lies that close to them (tMin, tMax excluded; the clip and the
+                // node boxes are widened by 1e-7)
+                const Real w = std::isfinite(hi - lo) ? hi - lo : Real(0);
+                const Real tol = 64 * kMachineEpsilon * (std::fabs(lo) + w);
+                const Real loEnd = lo + tol, hiEnd = std::isfinite(hi) ? hi - tol : hi;
                 for (const RayInterval& iv : s.plain)
-                    out.push_back(TaggedInterval{iv.t0, iv.t1, iv.t0 <= lo ? kNone : tag,
-                                                 iv.t1 >= hi ? kNone : tag});
+                    out.push_back(TaggedInterval{iv.t0, iv.t1, iv.t0 <= loEnd ? kNone : tag,
+                                                 iv.t1 >= hiEnd ? kNone : tag});
                 return;
             }
             case CsgScene::Kind::Blob:
@@ -528,9 +535,9 @@ struct CsgWalker {
                 eval(kids[0], frame, lo, hi, out);
                 TaggedList part, merged;
                 for (std::uint32_t i = 1; i < n.count && !out.empty(); ++i) {
-                    // The result lies within the first operand's span
-                    Real l = std::max(lo, out[0].t0), h = std::min(hi, out.back().t1);
-                    eval(kids[i], frame, l, h, part);
+                    // On the node's range, not narrowed to the first operand's span: an
+                    // operand's end made by clipping must never meet another's surface
+                    eval(kids[i], frame, lo, hi, part);
                     if (inter) {
                         intersectionOf(out, part, merged);
                         std::swap(out, merged);

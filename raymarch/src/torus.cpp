@@ -209,6 +209,10 @@ void torusIntervals(const Ray& ray, Real major, Real minor, Real tMin, Real tMax
     if (!torusQuartic(ray, major, minor, tq)) return;
     Real s[4];
     int n = torusRoots(tq, major, minor, tq.sLo, tq.sHi, method, s);
+    // No crossing on the whole chord (whose ends are outside): the ray misses the solid. The
+    // sign of F between crossings is not asked then: on a tangent ray F rounds to either sign
+    // along the touch, and the whole chord would pass for inside
+    if (n == 0) return;
     // Work in s on the chord clipped to [tMin, tMax]
     Real sLo = std::max(tq.sLo, (tMin - tq.tShift) / tq.tScale);
     Real sHi = std::min(tq.sHi, (tMax - tq.tShift) / tq.tScale);

@@ -134,6 +134,7 @@ private:
     std::unique_ptr<CsgTracer> m_csg;
     bool m_exact = false;
     bool m_csgExact = false;
+    bool m_unclipped = false;  ///< CSG of unbounded leaves only: rays are not clipped
     AABB m_clip;
     Real m_scale = 1;
     RayStats m_stats;
