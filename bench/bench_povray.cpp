@@ -11,6 +11,8 @@
 #include <blobtree/raymarch/render.h>
 #include <blobtree/tree/program.h>
 
+#include "povray_util.h"
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -27,39 +29,7 @@ using namespace blobtree;
 namespace {
 
 const int kWidth = 640, kHeight = 480;
-const Real kPlane = 1.7;  // POV-Ray's `direction` length: image plane distance, unit-high plane
-
-std::string runCapture(const std::string& cmd) {
-    std::string out;
-    FILE* p = popen(cmd.c_str(), "r");
-    if (!p) return out;
-    char buf[4096];
-    while (std::fgets(buf, sizeof buf, p)) out += buf;
-    pclose(p);
-    return out;
-}
-
-/// Reads a binary PPM (P6) written by POV-Ray with +FP.
-bool readPpm(const std::string& path, int& w, int& h, std::vector<unsigned char>& rgb) {
-    std::ifstream f(path, std::ios::binary);
-    // Header tokens, skipping '#' comment lines (POV-Ray writes several)
-    auto token = [&f](std::string& t) {
-        while (f >> t) {
-            if (t[0] != '#') return true;
-            std::string rest;
-            std::getline(f, rest);
-        }
-        return false;
-    };
-    std::string magic, sw, sh, sm;
-    if (!token(magic) || magic != "P6" || !token(sw) || !token(sh) || !token(sm)) return false;
-    w = std::atoi(sw.c_str());
-    h = std::atoi(sh.c_str());
-    f.get();
-    rgb.resize(std::size_t(w) * h * 3);
-    f.read(reinterpret_cast<char*>(rgb.data()), std::streamsize(rgb.size()));
-    return bool(f);
-}
+const Real kPlane = bench::kPovPlane;  // image plane distance, unit-high plane
 
 }  // namespace
 
@@ -168,11 +138,7 @@ int main(int argc, char** argv) {
     if (runPov) {
         // POV-Ray is left-handed: our (x, y, z) is its (x, y, -z).
         std::string dir = "/tmp/blobtree_bench_povray";
-        std::system(("mkdir -p " + dir + "/home/.povray/3.7").c_str());
-        {
-            std::ofstream conf(dir + "/home/.povray/3.7/povray.conf");
-            conf << "[File I/O Security]\nnone\n[Shellout Security]\nforbidden\n";
-        }
+        bench::preparePovrayDir(dir);
         std::ofstream pov(dir + "/scene.pov");
         pov.precision(17);
         pov << "camera { perspective location <0,0," << -D << "> look_at <0,0,0> right x*"
@@ -186,19 +152,12 @@ int main(int argc, char** argv) {
                 << ", strength " << s << " }\n";
         pov << "  pigment { color rgb <0.8,0.3,0.2> } finish { ambient 0.1 diffuse 0.9 }\n}\n";
         pov.close();
-        std::string cmd = "cd " + dir + " && HOME=" + dir + "/home povray +Iscene.pov +Oscene.ppm +W" +
-                          std::to_string(kWidth) + " +H" + std::to_string(kHeight) +
-                          " -A -D +WT1 +FP -P +Q9 2>&1";
-        std::string log = runCapture(cmd);
-        // "Trace Time:       0 hours  0 minutes  0 seconds (0.668 seconds)"
-        std::size_t k = log.find("Trace Time:");
-        if (k != std::string::npos) {
-            std::size_t open = log.find('(', k);
-            if (open != std::string::npos) povTime = std::atof(log.c_str() + open + 1);
-        }
+        std::string log = bench::runCapture(
+            bench::povrayCommand(dir, "scene.pov", "scene.ppm", kWidth, kHeight));
+        povTime = bench::povrayTraceTime(log);
         int w, h;
         std::vector<unsigned char> rgb;
-        if (readPpm(dir + "/scene.ppm", w, h, rgb) && w == kWidth && h == kHeight) {
+        if (bench::readPpm(dir + "/scene.ppm", w, h, rgb) && w == kWidth && h == kHeight) {
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x) {
                     const unsigned char* p = &rgb[3 * (std::size_t(y) * w + x)];
