@@ -25,7 +25,9 @@ if command -v gnuplot > /dev/null; then
 fi
 if command -v povray > /dev/null; then
     "$BUILD_DIR/bench/bench_povray"
+    "$BUILD_DIR/bench/raymarch/bench_csg"
 else
     echo "(povray not installed: apt-get install povray for the POV-Ray comparison)"
     "$BUILD_DIR/bench/bench_povray" --no-povray
+    "$BUILD_DIR/bench/raymarch/bench_csg" --no-povray
 fi
