@@ -384,7 +384,8 @@ void differenceOf(const TaggedList& a, const TaggedList& b, TaggedList& out) {
 struct CsgTracer::Scratch {
     struct Frame {
         Ray ray;
-        RaySlabData slab;
+        RaySlabData slab;   ///< for box tests, made on the first one (see slabOf)
+        bool slabMade = false;
         Mat3 normalMap;     ///< world gradient = normalMap * local gradient
         Real worldNorm = 1; ///< bound on |d world / d local|
     };
@@ -434,6 +435,16 @@ struct CsgWalker {
     std::vector<Evaluator>& blobEval;
     std::size_t& shapeTests;
 
+    /// The slab data of a frame's ray (three divisions), made when a box is first tested.
+    const RaySlabData& slabOf(std::uint32_t frame) {
+        auto& f = s.frames[frame];
+        if (!f.slabMade) {
+            f.slab = RaySlabData(f.ray);
+            f.slabMade = true;
+        }
+        return f.slab;
+    }
+
     std::uint32_t surface(std::uint32_t frame, std::uint32_t shape, std::uint32_t blobHit) {
         s.surfaces.push_back({frame, shape, blobHit});
         return std::uint32_t(s.surfaces.size() - 1);
@@ -446,7 +457,7 @@ struct CsgWalker {
         if (n.cull) {
             const auto& f = s.frames[frame];
             Real b0 = 0, b1 = 0;
-            if (!intersectAABB(f.ray, f.slab, n.box, lo, hi, b0, b1)) return;
+            if (!intersectAABB(f.ray, slabOf(frame), n.box, lo, hi, b0, b1)) return;
             lo = b0;
             hi = b1;
         }
@@ -483,7 +494,6 @@ struct CsgWalker {
                     f.normalMap = parent.normalMap * tr.normalMap;
                     f.worldNorm = parent.worldNorm * tr.worldNorm;
                 }
-                f.slab = RaySlabData(f.ray);
                 s.frames.push_back(f);
                 eval(kids[0], std::uint32_t(s.frames.size() - 1), lo, hi, out);
                 return;
@@ -514,7 +524,7 @@ struct CsgWalker {
                     const CsgScene::Bvh::Node& bn = bvh.nodes[at];
                     const auto& f = s.frames[frame];
                     Real b0 = 0, b1 = 0;
-                    if (intersectAABB(f.ray, f.slab, bn.box, lo, hi, b0, b1)) {
+                    if (intersectAABB(f.ray, slabOf(frame), bn.box, lo, hi, b0, b1)) {
                         if (bn.count > 0) {
                             for (std::uint32_t i = 0; i < bn.count; ++i)
                                 addChild(bvh.items[bn.first + i]);
@@ -592,7 +602,6 @@ bool CsgTracer::trace(const Ray& ray, Real lo, Real hi, Real tMin, Real tMax, Qu
     s.blobHits.clear();
     Scratch::Frame world;
     world.ray = ray;
-    world.slab = RaySlabData(ray);
     world.normalMap = Mat3::Identity();
     s.frames.push_back(world);
     TaggedList list;
