@@ -170,7 +170,8 @@ bool BlobIntersector::trace(const Ray& ray, Real tMin, Real tMax, Mode mode,
     ++m_stats.rays;
     if (!ray.o.allFinite() || !ray.d.allFinite() || !(ray.d.squaredNorm() > 0)) return false;
     Real t0 = tMin, t1 = tMax;
-    if (!m_unclipped && (m_clip.empty() || !intersectAABB(ray, m_clip, tMin, tMax, t0, t1)))
+    const RaySlabData slab(ray);
+    if (!m_unclipped && (m_clip.empty() || !intersectAABB(ray, slab, m_clip, tMin, tMax, t0, t1)))
         return false;
     switch (m_options.method) {
         case IntersectMethod::SphereTrace:
@@ -183,7 +184,7 @@ bool BlobIntersector::trace(const Ray& ray, Real tMin, Real tMax, Mode mode,
         CsgTracer::Query q = mode == Mode::Closest ? CsgTracer::Query::Closest
                              : mode == Mode::Any   ? CsgTracer::Query::Any
                                                    : CsgTracer::Query::All;
-        return m_csg->trace(ray, t0, t1, tMin, tMax, q, all, hit);
+        return m_csg->trace(ray, slab, t0, t1, tMin, tMax, q, all, hit);
     }
     bool found = m_exact ? traceExact(ray, t0, t1, mode, all, hit)
                          : traceGeneric(ray, t0, t1, mode, all, hit);

@@ -466,7 +466,17 @@ struct CsgWalker {
             case CsgScene::Kind::Shape: {
                 ++shapeTests;
                 s.plain.clear();
-                shapeIntervals(s.frames[frame].ray, scene.shapes()[n.payload], lo, hi, s.plain);
+                const ImplicitShape& shape = scene.shapes()[n.payload];
+                if (shape.type == ShapeType::Cube) {
+                    // The slab test with the frame's slab data (made once per frame)
+                    Real c0 = 0, c1 = 0;
+                    if (intersectAABB(s.frames[frame].ray, slabOf(frame), AABB(shape.lo, shape.hi),
+                                      lo, hi, c0, c1) &&
+                        c0 < c1)
+                        s.plain.append(c0, c1);
+                } else {
+                    shapeIntervals(s.frames[frame].ray, shape, lo, hi, s.plain);
+                }
                 if (s.plain.empty()) return;
                 std::uint32_t tag = surface(frame, n.payload, 0);
                 // Ends at the range's ends are made by clipping. The shape tests map their
@@ -594,8 +604,8 @@ struct CsgWalker {
 
 }  // namespace detail
 
-bool CsgTracer::trace(const Ray& ray, Real lo, Real hi, Real tMin, Real tMax, Query query,
-                      std::vector<BlobHit>* all, BlobHit* hit) {
+bool CsgTracer::trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi, Real tMin,
+                      Real tMax, Query query, std::vector<BlobHit>* all, BlobHit* hit) {
     Scratch& s = *m_s;
     s.frames.clear();
     s.surfaces.clear();
@@ -603,6 +613,8 @@ bool CsgTracer::trace(const Ray& ray, Real lo, Real hi, Real tMin, Real tMax, Qu
     Scratch::Frame world;
     world.ray = ray;
     world.normalMap = Mat3::Identity();
+    world.slab = slab;
+    world.slabMade = true;
     s.frames.push_back(world);
     TaggedList list;
     detail::CsgWalker<Scratch> walker{*m_scene, s, m_blobs, m_blobEval, m_shapeTests};

@@ -17,10 +17,24 @@ void torusFAlong(const TorusQuartic& tq, Real major, Real minor, Real s, Real& f
     df = -2 * (major - rho) * drho + 2 * p.z() * tq.d.z();
 }
 
+/// True if F at s is zero within its own rounding: 64 u times its term magnitude plus
+/// |grad F| times the point's own rounding (|p| + R + r).
+bool zeroOfF(const TorusQuartic& tq, Real major, Real minor, Real s) {
+    Vec3 p = tq.o + s * tq.d;
+    Real rho = std::sqrt(p.x() * p.x() + p.y() * p.y());
+    Real f = sqr(major - rho) + p.z() * p.z() - minor * minor;
+    Real grad = 2 * std::sqrt(sqr(rho - major) + p.z() * p.z());
+    Real mag = sqr(major - rho) + p.z() * p.z() + minor * minor + grad * (p.norm() + major + minor);
+    return std::fabs(f) <= 64 * kMachineEpsilon * mag;
+}
+
 /// Two Newton steps on F itself, kept only while |F| decreases: the quartic is F times
 /// (R + rho)^2 + z^2 - r^2, and where that factor is small (near the axis points of a
-/// spindle torus) the quartic's root is less accurate than F allows.
-Real polishOnF(const TorusQuartic& tq, Real major, Real minor, Real s) {
+/// spindle torus) the quartic's root is less accurate than F allows. A root that is already a
+/// zero of F within its rounding (zeroOfF, as nearly all are) is kept as it is.
+Real polishOnF(const TorusQuartic& tq, Real major, Real minor, Real s, bool& isZero) {
+    isZero = zeroOfF(tq, major, minor, s);
+    if (isZero) return s;
     Real f = 0, df = 0;
     torusFAlong(tq, major, minor, s, f, df);
     for (int i = 0; i < 2 && f != 0 && df != 0; ++i) {
@@ -41,12 +55,7 @@ Real polishOnF(const TorusQuartic& tq, Real major, Real minor, Real s) {
 /// quartic cannot tell from a tangency (its rounding scale is (R + r)^4 where F's is
 /// (R + r)^2) but F can, near the axis of a spindle torus in particular.
 bool rootOfF(const TorusQuartic& tq, Real major, Real minor, Real s) {
-    Vec3 p = tq.o + s * tq.d;
-    Real rho = std::sqrt(p.x() * p.x() + p.y() * p.y());
-    Real f = sqr(major - rho) + p.z() * p.z() - minor * minor;
-    Real grad = 2 * std::sqrt(sqr(rho - major) + p.z() * p.z());
-    Real mag = sqr(major - rho) + p.z() * p.z() + minor * minor + grad * (p.norm() + major + minor);
-    if (std::fabs(f) <= 64 * kMachineEpsilon * mag) return true;
+    if (zeroOfF(tq, major, minor, s)) return true;
     Real h = 64 * kMachineEpsilon * (std::fabs(s) + major + minor);
     Real fa = 0, fb = 0, df = 0;
     torusFAlong(tq, major, minor, s - h, fa, df);
@@ -78,8 +87,9 @@ int torusRoots(const TorusQuartic& tq, Real major, Real minor, Real sLo, Real sH
         // Discard roots of the second factor (spindle torus only): there |p|^2 + R^2 - r^2 < 0
         Vec3 p = tq.o + r[i] * tq.d;
         if (p.squaredNorm() + major * major - minor * minor < 0) continue;
-        Real x = polishOnF(tq, major, minor, r[i]);
-        if (rootOfF(tq, major, minor, x)) s[m++] = x;
+        bool isZero = false;
+        Real x = polishOnF(tq, major, minor, r[i], isZero);
+        if (isZero || rootOfF(tq, major, minor, x)) s[m++] = x;
     }
     std::sort(s, s + m);
     return m;

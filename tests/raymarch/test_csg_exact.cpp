@@ -523,7 +523,7 @@ Scene issueScene(bool scaled) {
 
 TEST_CASE("exact CSG: every shape kind under every operator against a long double reference",
           "[csg]") {
-    // 12 leaf configurations x 4 operator variants x 1700 rays = 81600 rays; a quarter densely
+    // 12 leaf configurations x 4 operator variants x 2100 rays = 100800 rays; a quarter densely
     // sampled, a sixth compared with the generic path.
     CaseStats total;
     total.name = "all shape kinds";
@@ -531,7 +531,7 @@ TEST_CASE("exact CSG: every shape kind under every operator against a long doubl
     for (const auto& [name, k] : leafKinds())
         for (int v = 0; v < 4; ++v) {
             Scene scene = operatorScene(name, k, v, rng);
-            CaseStats st = runScene(scene, 1700, 1000 + 10 * total.rays, 4, 6);
+            CaseStats st = runScene(scene, 2100, 1000 + 10 * total.rays, 4, 6);
             st.check();
             CHECK(st.hits > st.rays / 20);
             total.add(st);

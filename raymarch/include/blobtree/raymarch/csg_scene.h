@@ -123,7 +123,12 @@ class CsgTracer {
     /// part inside the scene's bounds, within [tMin, tMax]). Closest and Any fill @p hit (Any
     /// without its normal); All appends every crossing, front to back, to @p all.
     bool trace(const Ray& ray, Real lo, Real hi, Real tMin, Real tMax, Query query,
-               std::vector<BlobHit>* all, BlobHit* hit);
+               std::vector<BlobHit>* all, BlobHit* hit) {
+        return trace(ray, RaySlabData(ray), lo, hi, tMin, tMax, query, all, hit);
+    }
+    /// The same with the ray's slab data made by the caller.
+    bool trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi, Real tMin, Real tMax,
+               Query query, std::vector<BlobHit>* all, BlobHit* hit);
 
     /// Exact ray tests of implicit leaves performed so far.
     std::size_t shapeTests() const { return m_shapeTests; }
