@@ -17,6 +17,7 @@
 // the environment prints every failing ray, not only the first of each case.
 
 #include <blobtree/raymarch/blob_intersector.h>
+#include <blobtree/raymarch/csg_scene.h>
 #include <blobtree/raymarch/render.h>
 #include <blobtree/tree/program.h>
 
@@ -1228,6 +1229,32 @@ TEST_CASE("a lone unbounded leaf is traced", "[csg]") {
             BlobHit h;
             INFO(shapeName(s.type) << " method " << int(m));
             CHECK(bi.closestHit(ray, 0, kInfinity, h));
+        }
+    }
+}
+
+// Nesting beyond CsgScene::kMaxDepth (after flattening) takes the generic path; below it, the
+// CSG path. The chain alternates a union with a ball inside the unit sphere and an intersection
+// with a box around it, so the solid stays the unit ball: every ray aimed at the centre from
+// distance 5 hits at t = 4 with normal -d.
+TEST_CASE("exact CSG: nesting deeper than kMaxDepth takes the generic path", "[csg]") {
+    for (int depth : {100, CsgScene::kMaxDepth + 44}) {
+        Tree t = implicit(ImplicitShape::sphere(Vec3::Zero(), 1));
+        for (int i = 0; i < depth; ++i)
+            t = i % 2 ? blobtree::min({t, implicit(ImplicitShape::cube(Vec3::Constant(-2),
+                                                                          Vec3::Constant(2)))})
+                      : blobtree::max({t, implicit(ImplicitShape::sphere(Vec3::Zero(), 0.5))});
+        Program program = compile(t);
+        BlobIntersector bi(program);
+        INFO("depth " << depth);
+        CHECK(bi.exactCsg() == (depth <= CsgScene::kMaxDepth));
+        testing::Rng rng(5);
+        for (int k = 0; k < 50; ++k) {
+            Vec3 d = randomUnit(rng);
+            BlobHit h;
+            REQUIRE(bi.closestHit(Ray(-5 * d, d), 0, kInfinity, h));
+            CHECK(std::fabs(h.t - 4) <= 1e-9);
+            CHECK((h.n + d).norm() <= 1e-6);
         }
     }
 }
