@@ -386,8 +386,9 @@ struct CsgTracer::Scratch {
         Ray ray;
         RaySlabData slab;   ///< for box tests, made on the first one (see slabOf)
         bool slabMade = false;
-        Mat3 normalMap;     ///< world gradient = normalMap * local gradient
-        Real worldNorm = 1; ///< bound on |d world / d local|
+        /// The frame this one was entered from and the transform between them (kNone for the
+        /// world frame): the normal map of a hit is composed from them only when asked.
+        std::uint32_t parent = 0xffffffffu, transform = 0;
     };
     struct Surface {
         std::uint32_t frame;
@@ -501,8 +502,8 @@ struct CsgWalker {
                     const auto& parent = s.frames[frame];
                     f.ray = Ray(tr.localFromParent.apply(parent.ray.o),
                                 tr.localFromParent.applyLinear(parent.ray.d));
-                    f.normalMap = parent.normalMap * tr.normalMap;
-                    f.worldNorm = parent.worldNorm * tr.worldNorm;
+                    f.parent = frame;
+                    f.transform = n.payload;
                 }
                 s.frames.push_back(f);
                 eval(kids[0], std::uint32_t(s.frames.size() - 1), lo, hi, out);
@@ -612,7 +613,6 @@ bool CsgTracer::trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi,
     s.blobHits.clear();
     Scratch::Frame world;
     world.ray = ray;
-    world.normalMap = Mat3::Identity();
     world.slab = slab;
     world.slabMade = true;
     s.frames.push_back(world);
@@ -627,18 +627,26 @@ bool CsgTracer::trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi,
         if (query == Query::Any) return;
         const Scratch::Surface& sf = s.surfaces[tag & ~kFlip];
         const Scratch::Frame& f = s.frames[sf.frame];
+        // world gradient = normalMap * local gradient, composed up the frames entered
+        Mat3 normalMap = Mat3::Identity();
+        Real worldNorm = 1;
+        for (std::uint32_t at = sf.frame; s.frames[at].parent != 0xffffffffu; at = s.frames[at].parent) {
+            const CsgScene::Transform& tr = m_scene->transforms()[s.frames[at].transform];
+            normalMap = tr.normalMap * normalMap;
+            worldNorm *= tr.worldNorm;
+        }
         Vec3 gw;
         Real dist;
         if (sf.shape != kNone) {
             Vec3 g;
             Real F = m_scene->shapes()[sf.shape].valueAndGradient(f.ray.at(t), g);
-            gw = f.normalMap * g;
+            gw = normalMap * g;
             Real gn = gw.norm();
             dist = gn > 0 ? std::fabs(F) / gn : 0;
         } else {
             const BlobHit& bh = s.blobHits[sf.blobHit];
-            gw = f.normalMap * bh.n;
-            dist = bh.error * f.worldNorm;
+            gw = normalMap * bh.n;
+            dist = bh.error * worldNorm;
         }
         Real gn = gw.norm();
         h.n = gn > 0 ? Vec3(gw / gn) : Vec3(-ray.d.normalized());
