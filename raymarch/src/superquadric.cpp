@@ -46,6 +46,17 @@ inline Range widen(const Range& r, Real mag) {
 }
 inline Real sgn(Real x) { return std::copysign(Real(1), x); }
 
+/// x^(e - 1) for x >= 0 given xe = x^e: xe / x where that quotient is a positive finite number
+/// (one rounding more than pow; used only for derivatives, which guide safeguarded Newton steps
+/// and first-order error estimates), else pow itself (x = 0, underflow, overflow).
+inline Real powLess1(Real x, Real xe, Real e) {
+    if (x > 0 && xe > 0) {
+        Real r = xe / x;
+        if (r > 0 && std::isfinite(r)) return r;
+    }
+    return std::pow(x, e - 1);
+}
+
 /// Ranges of |x|, |y|, |z| over a cell and at its two ends, and the signs of x, y, z on its
 /// piece.
 struct Cell {
@@ -124,10 +135,9 @@ struct SuperellipsoidF {
         Real u = std::pow(ax, a2), v = std::pow(ay, a2);
         Real h = std::pow(u + v, beta), w = std::pow(az, a1);
         f = h + w - 1;
-        Real duv = a2 * (std::pow(ax, a2 - 1) * sgn(p.x()) * d.x() +
-                         std::pow(ay, a2 - 1) * sgn(p.y()) * d.y());
-        df =
-            beta * std::pow(u + v, beta - 1) * duv + a1 * std::pow(az, a1 - 1) * sgn(p.z()) * d.z();
+        Real duv = a2 * (powLess1(ax, u, a2) * sgn(p.x()) * d.x() +
+                         powLess1(ay, v, a2) * sgn(p.y()) * d.y());
+        df = beta * powLess1(u + v, h, beta) * duv + a1 * powLess1(az, w, a1) * sgn(p.z()) * d.z();
     }
     Range valueRange(const Cell& c) const {
         Range h = powRange(planarPowerSum(c, a2), beta), w = powRange(c.a[2], a1);
@@ -172,15 +182,16 @@ struct SupertoroidF {
     }
     void valueAndDerivative(const Vec3& p, const Vec3& d, Real& f, Real& df) const {
         Real ax = std::fabs(p.x()), ay = std::fabs(p.y()), az = std::fabs(p.z());
-        Real uv = std::pow(ax, a2) + std::pow(ay, a2);
+        Real ux = std::pow(ax, a2), uy = std::pow(ay, a2);
+        Real uv = ux + uy;
         Real s = std::pow(uv, 1 / a2);
         Real q = std::fabs(s - major) / minor, zr = az / minor;
-        f = std::pow(q, a1) + std::pow(zr, a1) - 1;
-        Real ds = std::pow(uv, 1 / a2 - 1) * (std::pow(ax, a2 - 1) * sgn(p.x()) * d.x() +
-                                              std::pow(ay, a2 - 1) * sgn(p.y()) * d.y());
-        df =
-            a1 / minor *
-            (std::pow(q, a1 - 1) * sgn(s - major) * ds + std::pow(zr, a1 - 1) * sgn(p.z()) * d.z());
+        Real fq = std::pow(q, a1), fz = std::pow(zr, a1);
+        f = fq + fz - 1;
+        Real ds = powLess1(uv, s, 1 / a2) * (powLess1(ax, ux, a2) * sgn(p.x()) * d.x() +
+                                             powLess1(ay, uy, a2) * sgn(p.y()) * d.y());
+        df = a1 / minor *
+             (powLess1(q, fq, a1) * sgn(s - major) * ds + powLess1(zr, fz, a1) * sgn(p.z()) * d.z());
     }
     /// Range of |s - R| / r for a range of s.
     Range radialRange(const Range& s) const {
