@@ -259,6 +259,10 @@ std::shared_ptr<const CsgScene> CsgScene::build(const Program& program) {
         scene->m_root = builder.build(program.tree(), 0);
     } catch (const TooDeep&) {
         return nullptr;
+    } catch (const InvalidArgument&) {
+        // A blob subtree the default compile options refuse (too large) though the program
+        // was compiled with larger limits: the program's own paths trace it
+        return nullptr;
     }
     return scene;
 }

@@ -46,7 +46,8 @@ class CsgScene {
   public:
     /// The plan of @p program, or null if its tree is not traced this way (Program::tree()
     /// is invalid: the root is not an implicit shape, or a max, min, difference or transform
-    /// over one), or its CSG nesting is deeper than kMaxDepth (the generic path takes it).
+    /// over one), or its CSG nesting is deeper than kMaxDepth, or a blob subtree in it is
+    /// refused by compile() with the default CompileOptions (the other paths take it then).
     static std::shared_ptr<const CsgScene> build(const Program& program);
 
     /// Deepest nesting of CSG and transform nodes traced this way (after chains of the same
