@@ -104,7 +104,6 @@ BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions&
     bool wantExact = options.method == IntersectMethod::Auto || options.method == IntersectMethod::Exact;
     if (wantExact && csg) {
         m_csg = std::make_unique<CsgTracer>(std::move(csg), options);
-        m_csgExact = true;
     } else if (wantExact && isPiecewisePolynomial(program, options.exactSkeletons)) {
         m_exact = true;
         m_spans = std::make_unique<RaySpans>(program);
@@ -119,14 +118,12 @@ BlobIntersector::BlobIntersector(const Program& program, const IntersectOptions&
     }
     // Widen the clip so that no surface lies on it: a crossing at the clip's entry (a cube's
     // face, which is its own bounds) would be a zero of f at the start, which bracketing does
-    // not report, and the CSG path marks interval ends on its range's ends as made by clipping
+    // not report, and the CSG path marks interval ends on its range's ends as made by clipping.
+    m_clip = widenedClip(m_clip);
     // A solid with neither bounds nor extent (only unbounded leaves): the CSG path traces the
-    // whole ray, its leaves' tests being exact on any range; the others have nothing to clip to
+    // whole ray, its leaves' tests being exact on any range; the others have nothing to clip to.
     m_unclipped = m_csg && !program.bounds().isFinite() && !program.extent().isFinite() &&
                   !program.bounds().empty();
-    if (m_clip.isFinite())
-        m_clip = m_clip.inflated(1e-7 * (m_clip.diagonal() +
-                                         m_clip.lo.cwiseAbs().cwiseMax(m_clip.hi.cwiseAbs()).maxCoeff()));
 }
 
 BlobIntersector::~BlobIntersector() = default;

@@ -4,8 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
-#include <numeric>
 #include <unordered_map>
 
 namespace blobtree {
@@ -21,15 +19,6 @@ struct TooDeep {};
 bool isCsgOperator(NodeType t) {
     return t == NodeType::Max || t == NodeType::Min || t == NodeType::Difference ||
            t == NodeType::Transform;
-}
-
-/// A solid's box widened so that no crossing of its surface lies on it: by 1e-7 of its size
-/// and of its distance from the origin (the slab test's rounding is far below that).
-AABB cullBox(const AABB& b) {
-    if (!b.isFinite()) return b;
-    Real m = 1e-7 * (b.diagonal() + b.lo.cwiseAbs().cwiseMax(b.hi.cwiseAbs()).maxCoeff()) +
-             std::numeric_limits<Real>::min();
-    return b.inflated(m);
 }
 
 }  // namespace
@@ -126,7 +115,7 @@ class CsgBuilder {
     static void setBox(CsgScene::Node& node, const AABB& box) {
         node.empty = box.empty();
         node.bounded = box.isFinite();
-        node.box = node.bounded ? cullBox(box) : (node.empty ? AABB() : AABB::entire());
+        node.box = node.bounded ? widenedClip(box) : (node.empty ? AABB() : AABB::entire());
         node.cull = node.bounded;
     }
 
@@ -201,49 +190,23 @@ class CsgBuilder {
         return add(node);
     }
 
-    /// A BVH over the bounded children (median split on the longest axis of the centres,
-    /// two children per leaf).
+    /// A BVH over the bounded children (two per leaf); the unbounded ones apart.
     std::uint32_t unionBvh(const std::vector<std::uint32_t>& kids) {
-        CsgScene::Bvh bvh;
-        std::vector<std::uint32_t> items;
+        CsgScene::UnionBvh bvh;
+        std::vector<AABB> boxes;
         for (std::uint32_t k : kids) {
             const CsgScene::Node& c = m_s.m_nodes[k];
             if (c.empty) continue;
-            (c.bounded ? items : bvh.unbounded).push_back(k);
+            if (c.bounded) {
+                bvh.children.push_back(k);
+                boxes.push_back(c.box);
+            } else {
+                bvh.unbounded.push_back(k);
+            }
         }
-        bvh.items = items;
-        if (!items.empty()) buildBvh(bvh, 0, std::uint32_t(items.size()));
+        bvh.tree.build(boxes, 2);
         m_s.m_bvhs.push_back(std::move(bvh));
         return std::uint32_t(m_s.m_bvhs.size() - 1);
-    }
-
-    void buildBvh(CsgScene::Bvh& bvh, std::uint32_t begin, std::uint32_t end) {
-        std::uint32_t at = std::uint32_t(bvh.nodes.size());
-        bvh.nodes.emplace_back();
-        AABB box, centres;
-        for (std::uint32_t i = begin; i < end; ++i) {
-            const AABB& b = m_s.m_nodes[bvh.items[i]].box;
-            box.extend(b);
-            centres.extend(b.center());
-        }
-        bvh.nodes[at].box = box;
-        if (end - begin <= 2) {
-            bvh.nodes[at].first = begin;
-            bvh.nodes[at].count = end - begin;
-            return;
-        }
-        Vec3 ext = centres.extent();
-        int axis = ext.x() >= ext.y() && ext.x() >= ext.z() ? 0 : (ext.y() >= ext.z() ? 1 : 2);
-        std::uint32_t mid = begin + (end - begin) / 2;
-        std::nth_element(bvh.items.begin() + begin, bvh.items.begin() + mid,
-                         bvh.items.begin() + end, [&](std::uint32_t a, std::uint32_t b) {
-                             return m_s.m_nodes[a].box.center()[axis] <
-                                    m_s.m_nodes[b].box.center()[axis];
-                         });
-        buildBvh(bvh, begin, mid);
-        bvh.nodes[at].first = std::uint32_t(bvh.nodes.size());
-        bvh.nodes[at].count = 0;
-        buildBvh(bvh, mid, end);
     }
 
     CsgScene& m_s;
@@ -385,7 +348,7 @@ void differenceOf(const TaggedList& a, const TaggedList& b, TaggedList& out) {
 
 /// One ray's scratch: its frames (the ray in each transformed space it entered), the surfaces
 /// its intervals' ends refer to, and the hits of blob leaves.
-struct CsgTracer::Scratch {
+struct detail::CsgScratch {
     struct Frame {
         Ray ray;
         RaySlabData slab;   ///< for box tests, made on the first one (see slabOf)
@@ -407,7 +370,7 @@ struct CsgTracer::Scratch {
 };
 
 CsgTracer::CsgTracer(std::shared_ptr<const CsgScene> scene, const IntersectOptions& options)
-    : m_scene(std::move(scene)), m_s(std::make_unique<Scratch>()) {
+    : m_scene(std::move(scene)), m_s(std::make_unique<detail::CsgScratch>()) {
     m_scale = m_scene->program().scale();
     m_tolerance = options.tolerance;
     for (const Program& p : m_scene->blobs()) {
@@ -429,13 +392,12 @@ void CsgTracer::resetStats() {
     for (auto& b : m_blobs) b->resetStats();
 }
 
-namespace detail {
+namespace {
 
 /// The recursive walk of the plan for one ray (depth bounded by CsgScene::kMaxDepth).
-template <typename ScratchT>
 struct CsgWalker {
     const CsgScene& scene;
-    ScratchT& s;
+    detail::CsgScratch& s;
     std::vector<std::unique_ptr<BlobIntersector>>& blobs;
     std::vector<Evaluator>& blobEval;
     std::size_t& shapeTests;
@@ -471,17 +433,7 @@ struct CsgWalker {
             case CsgScene::Kind::Shape: {
                 ++shapeTests;
                 s.plain.clear();
-                const ImplicitShape& shape = scene.shapes()[n.payload];
-                if (shape.type == ShapeType::Cube) {
-                    // The slab test with the frame's slab data (made once per frame)
-                    Real c0 = 0, c1 = 0;
-                    if (intersectAABB(s.frames[frame].ray, slabOf(frame), AABB(shape.lo, shape.hi),
-                                      lo, hi, c0, c1) &&
-                        c0 < c1)
-                        s.plain.append(c0, c1);
-                } else {
-                    shapeIntervals(s.frames[frame].ray, shape, lo, hi, s.plain);
-                }
+                shapeIntervals(s.frames[frame].ray, scene.shapes()[n.payload], lo, hi, s.plain);
                 if (s.plain.empty()) return;
                 std::uint32_t tag = surface(frame, n.payload, 0);
                 // Ends at the range's ends are made by clipping. The shape tests map their
@@ -501,7 +453,7 @@ struct CsgWalker {
                 return;
             case CsgScene::Kind::Transform: {
                 const CsgScene::Transform& tr = scene.transforms()[n.payload];
-                typename ScratchT::Frame f;
+                detail::CsgScratch::Frame f;
                 {
                     const auto& parent = s.frames[frame];
                     f.ray = Ray(tr.localFromParent.apply(parent.ray.o),
@@ -529,29 +481,18 @@ struct CsgWalker {
                     for (std::uint32_t i = 0; i < n.count; ++i) addChild(kids[i]);
                     return;
                 }
-                const CsgScene::Bvh& bvh = scene.bvhs()[n.payload];
+                const CsgScene::UnionBvh& bvh = scene.bvhs()[n.payload];
                 for (std::uint32_t c : bvh.unbounded) addChild(c);
-                if (bvh.nodes.empty()) return;
-                std::uint32_t stack[64];
-                int sp = 0;
-                std::uint32_t at = 0;
-                for (;;) {
-                    const CsgScene::Bvh::Node& bn = bvh.nodes[at];
-                    const auto& f = s.frames[frame];
-                    Real b0 = 0, b1 = 0;
-                    if (intersectAABB(f.ray, slabOf(frame), bn.box, lo, hi, b0, b1)) {
-                        if (bn.count > 0) {
-                            for (std::uint32_t i = 0; i < bn.count; ++i)
-                                addChild(bvh.items[bn.first + i]);
-                        } else {
-                            stack[sp++] = bn.first;
-                            at = at + 1;
-                            continue;
-                        }
-                    }
-                    if (sp == 0) break;
-                    at = stack[--sp];
-                }
+                // Copies: the children push frames, which may move the vector
+                const RaySlabData slab = slabOf(frame);
+                const Ray ray = s.frames[frame].ray;
+                bvhWalk(
+                    bvh.tree,
+                    [&](const AABB& box) {
+                        Real b0 = 0, b1 = 0;
+                        return intersectAABB(ray, slab, box, lo, hi, b0, b1);
+                    },
+                    [&](std::uint32_t item) { addChild(bvh.children[item]); });
                 return;
             }
             case CsgScene::Kind::Intersection:
@@ -607,21 +548,21 @@ struct CsgWalker {
     }
 };
 
-}  // namespace detail
+}  // namespace
 
 bool CsgTracer::trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi, Real tMin,
                       Real tMax, Query query, std::vector<BlobHit>* all, BlobHit* hit) {
-    Scratch& s = *m_s;
+    detail::CsgScratch& s = *m_s;
     s.frames.clear();
     s.surfaces.clear();
     s.blobHits.clear();
-    Scratch::Frame world;
+    detail::CsgScratch::Frame world;
     world.ray = ray;
     world.slab = slab;
     world.slabMade = true;
     s.frames.push_back(world);
     TaggedList list;
-    detail::CsgWalker<Scratch> walker{*m_scene, s, m_blobs, m_blobEval, m_shapeTests};
+    CsgWalker walker{*m_scene, s, m_blobs, m_blobEval, m_shapeTests};
     walker.eval(m_scene->root(), 0, lo, hi, list);
 
     auto finish = [&](Real t, std::uint32_t tag, bool entering, BlobHit& h) {
@@ -629,8 +570,8 @@ bool CsgTracer::trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi,
         h.p = ray.at(t);
         h.entering = entering;
         if (query == Query::Any) return;
-        const Scratch::Surface& sf = s.surfaces[tag & ~kFlip];
-        const Scratch::Frame& f = s.frames[sf.frame];
+        const detail::CsgScratch::Surface& sf = s.surfaces[tag & ~kFlip];
+        const detail::CsgScratch::Frame& f = s.frames[sf.frame];
         // world gradient = normalMap * local gradient, composed up the frames entered
         Mat3 normalMap = Mat3::Identity();
         Real worldNorm = 1;

@@ -105,7 +105,8 @@ bool insideTorus(const TorusQuartic& tq, Real major, Real minor, Real s) {
 /// True if the chord [sLo, sHi] of @p tq, within the slab |z| <= minor, lies inside the hole
 /// or outside the outer cylinder of the torus (the thick cylinder that holds it, as POV-Ray
 /// tests before its quartic), each by a relative margin of 1e-9: the torus has no point there.
-bool missesThickCylinder(const TorusQuartic& tq, Real major, Real minor) {
+/// rho^2(s) = w + 2 e s + h s^2 along the chord (the quartic's own terms).
+bool missesThickCylinder(const TorusQuartic& tq, Real major, Real minor, Real h, Real e, Real w) {
     const Vec3& o = tq.o;
     const Vec3& d = tq.d;
     Real zMax = minor * (1 + 1e-9);
@@ -119,10 +120,7 @@ bool missesThickCylinder(const TorusQuartic& tq, Real major, Real minor) {
         return true;
     }
     if (!(s0 <= s1)) return true;
-    // rho^2(s) = w + 2 e s + h s^2, convex in s
-    Real h = d.x() * d.x() + d.y() * d.y();
-    Real e = o.x() * d.x() + o.y() * d.y();
-    Real w = o.x() * o.x() + o.y() * o.y();
+    // rho^2 is convex in s
     auto rho2 = [&](Real s) { return w + s * (2 * e + s * h); };
     Real r0 = rho2(s0), r1 = rho2(s1);
     Real inner = major - minor;
@@ -165,7 +163,7 @@ bool torusQuartic(const Ray& ray, Real major, Real minor, TorusQuartic& tq) {
     Real h = d.x() * d.x() + d.y() * d.y();
     Real e = o.x() * d.x() + o.y() * d.y();
     Real w = o.x() * o.x() + o.y() * o.y();
-    if (missesThickCylinder(tq, major, std::fabs(minor))) return false;
+    if (missesThickCylinder(tq, major, std::fabs(minor), h, e, w)) return false;
     Real fourR2 = 4 * major * major;
     tq.c[4] = dd * dd;
     tq.c[3] = 4 * dd * g;

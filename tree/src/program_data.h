@@ -1,6 +1,7 @@
 #pragma once
 // Internal layout of a compiled Program (not installed).
 
+#include <blobtree/fields/bvh.h>
 #include <blobtree/tree/program.h>
 
 #include "opcodes.h"
@@ -13,26 +14,8 @@
 
 namespace blobtree::detail {
 
-/// Bounding volume hierarchy over boxes: binary, nodes in depth-first order, leaves hold
-/// ranges of the item permutation.
-struct Bvh {
-    struct Node {
-        AABB box;
-        std::uint32_t first = 0;  ///< leaf: first item; inner: index of the right child
-        std::uint32_t count = 0;  ///< leaf: item count; inner: 0 (left child follows the node)
-    };
-    std::vector<Node> nodes;
-    std::vector<std::uint32_t> items;  ///< permutation of item indices
-
-    void build(const std::vector<AABB>& boxes, int leafSize);
-    bool empty() const { return nodes.empty(); }
-    /// Calls f(item) for each item whose box contains p.
-    template <typename F>
-    void forEachContaining(const Vec3& p, F&& f) const;
-    /// Calls f(item) for each item whose box overlaps b.
-    template <typename F>
-    void forEachOverlapping(const AABB& b, F&& f) const;
-};
+using blobtree::Bvh;
+using blobtree::bvhWalk;
 
 enum class GroupOp : std::uint8_t { Sum, Max, Min };
 
@@ -155,38 +138,5 @@ struct ProgramData {
 void finishGroup(PrimGroup& g, int leafSize, std::size_t bvhAbove);
 
 // ---------------------------------------------------------------------------------------------
-
-/// Depth-first walk of the nodes whose box passes @p test, calling @p f on their items.
-template <typename Test, typename F>
-void bvhWalk(const Bvh& bvh, Test&& test, F&& f) {
-    if (bvh.nodes.empty()) return;
-    std::uint32_t stack[64];
-    int sp = 0;
-    std::uint32_t n = 0;
-    for (;;) {
-        const Bvh::Node& node = bvh.nodes[n];
-        if (test(node.box)) {
-            if (node.count > 0) {
-                for (std::uint32_t i = 0; i < node.count; ++i) f(bvh.items[node.first + i]);
-            } else {
-                stack[sp++] = node.first;
-                n = n + 1;
-                continue;
-            }
-        }
-        if (sp == 0) break;
-        n = stack[--sp];
-    }
-}
-
-template <typename F>
-void Bvh::forEachContaining(const Vec3& p, F&& f) const {
-    bvhWalk(*this, [&p](const AABB& b) { return b.contains(p); }, f);
-}
-
-template <typename F>
-void Bvh::forEachOverlapping(const AABB& b, F&& f) const {
-    bvhWalk(*this, [&b](const AABB& box) { return box.overlaps(b); }, f);
-}
 
 }  // namespace blobtree::detail

@@ -91,7 +91,7 @@ public:
     bool exact() const { return m_exact; }
     /// True if this intersector traces the program by exact interval CSG (implicit shapes
     /// under max, min, difference and transforms; see csg_scene.h).
-    bool exactCsg() const { return m_csgExact; }
+    bool exactCsg() const { return m_csg != nullptr; }
     /// Work counters; the CSG path's blob leaves' evaluations count in evaluations.
     RayStats stats() const;
     void resetStats();
@@ -133,7 +133,6 @@ private:
     std::unique_ptr<RaySpans> m_spans;
     std::unique_ptr<CsgTracer> m_csg;
     bool m_exact = false;
-    bool m_csgExact = false;
     bool m_unclipped = false;  ///< CSG of unbounded leaves only: rays are not clipped
     AABB m_clip;
     Real m_scale = 1;

@@ -27,6 +27,7 @@
 /// A CsgScene is immutable: build it once and share it across threads; a CsgTracer holds
 /// one thread's scratch.
 
+#include <blobtree/fields/bvh.h>
 #include <blobtree/raymarch/ray.h>
 #include <blobtree/raymarch/slab.h>
 #include <blobtree/tree/program.h>
@@ -40,6 +41,9 @@ namespace blobtree {
 struct IntersectOptions;
 struct BlobHit;
 class BlobIntersector;
+namespace detail {
+struct CsgScratch;
+}
 
 /// The CSG plan of a program's tree: a DAG of nodes (a shared subtree is one node).
 class CsgScene {
@@ -75,17 +79,12 @@ class CsgScene {
         Mat3 normalMap;    ///< localFromParent.A^T: maps a local gradient out
         Real worldNorm;    ///< Frobenius norm of the parent-from-local matrix (>= its 2-norm)
     };
-    /// BVH over the bounded children of a union (nodes depth first, the left child follows
-    /// its parent); unbounded children are listed apart and always visited.
-    struct Bvh {
-        struct Node {
-            AABB box;
-            std::uint32_t first = 0;  ///< leaf: first item; inner: index of the right child
-            std::uint32_t count = 0;  ///< leaf: item count; inner: 0
-        };
-        std::vector<Node> nodes;
-        std::vector<std::uint32_t> items;      ///< child node indices
-        std::vector<std::uint32_t> unbounded;  ///< child node indices
+    /// The children of a union in a BVH: the bounded ones over their boxes (item i is child
+    /// node children[i]); the unbounded ones apart, always visited.
+    struct UnionBvh {
+        Bvh tree;
+        std::vector<std::uint32_t> children;
+        std::vector<std::uint32_t> unbounded;
     };
     static constexpr std::uint32_t kNoBvh = 0xffffffffu;
 
@@ -96,7 +95,7 @@ class CsgScene {
     const std::vector<ImplicitShape>& shapes() const { return m_shapes; }
     const std::vector<Program>& blobs() const { return m_blobs; }
     const std::vector<Transform>& transforms() const { return m_transforms; }
-    const std::vector<Bvh>& bvhs() const { return m_bvhs; }
+    const std::vector<UnionBvh>& bvhs() const { return m_bvhs; }
 
     explicit CsgScene(const Program& program) : m_program(program) {}
 
@@ -109,7 +108,7 @@ class CsgScene {
     std::vector<ImplicitShape> m_shapes;
     std::vector<Program> m_blobs;
     std::vector<Transform> m_transforms;
-    std::vector<Bvh> m_bvhs;
+    std::vector<UnionBvh> m_bvhs;
 };
 
 /// Traces rays through a CsgScene; holds one thread's scratch (and one BlobIntersector per
@@ -123,11 +122,7 @@ class CsgTracer {
     /// The ray's crossings with tMin < t < tMax, the intervals computed on [lo, hi] (the ray's
     /// part inside the scene's bounds, within [tMin, tMax]). Closest and Any fill @p hit (Any
     /// without its normal); All appends every crossing, front to back, to @p all.
-    bool trace(const Ray& ray, Real lo, Real hi, Real tMin, Real tMax, Query query,
-               std::vector<BlobHit>* all, BlobHit* hit) {
-        return trace(ray, RaySlabData(ray), lo, hi, tMin, tMax, query, all, hit);
-    }
-    /// The same with the ray's slab data made by the caller.
+    /// @p slab is the ray's slab data (the caller's clip test made it).
     bool trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi, Real tMin, Real tMax,
                Query query, std::vector<BlobHit>* all, BlobHit* hit);
 
@@ -138,9 +133,8 @@ class CsgTracer {
     void resetStats();
 
   private:
-    struct Scratch;
     std::shared_ptr<const CsgScene> m_scene;
-    std::unique_ptr<Scratch> m_s;
+    std::unique_ptr<detail::CsgScratch> m_s;
     std::vector<std::unique_ptr<BlobIntersector>> m_blobs;
     std::vector<Evaluator> m_blobEval;
     Real m_scale = 1, m_tolerance = 1e-12;

@@ -29,6 +29,7 @@
 #include <blobtree/raymarch/ray.h>
 
 #include <cmath>
+#include <limits>
 
 namespace blobtree {
 
@@ -81,6 +82,16 @@ inline bool intersectAABB(const Ray& ray, const RaySlabData& pre, const AABB& bo
 }
 
 /// Slab test for a single box (computes the inverse direction itself).
+/// @p b (a box holding a solid) widened by 1e-7 of its size and of its distance from the
+/// origin, so that no crossing of the solid's surface lies on it (the slab test's rounding is
+/// far below that): rays clipped to it start and end off the surface. Other boxes unchanged.
+inline AABB widenedClip(const AABB& b) {
+    if (!b.isFinite()) return b;
+    Real m = 1e-7 * (b.diagonal() + b.lo.cwiseAbs().cwiseMax(b.hi.cwiseAbs()).maxCoeff()) +
+             std::numeric_limits<Real>::min();
+    return b.inflated(m);
+}
+
 inline bool intersectAABB(const Ray& ray, const AABB& box, Real tMin, Real tMax, Real& t0,
                           Real& t1) {
     return intersectAABB(ray, RaySlabData(ray), box, tMin, tMax, t0, t1);

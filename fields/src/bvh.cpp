@@ -1,9 +1,9 @@
-#include "program_data.h"
+#include <blobtree/fields/bvh.h>
 
 #include <algorithm>
 #include <numeric>
 
-namespace blobtree::detail {
+namespace blobtree {
 
 /// Top-down build by median split of box centres along the widest axis of the centres'
 /// bounds. Each split halves the range, so the depth stays below 64 for any input size.
@@ -55,4 +55,4 @@ void Bvh::build(const std::vector<AABB>& boxes, int leafSize) {
     }
 }
 
-}  // namespace blobtree::detail
+}  // namespace blobtree
