@@ -21,10 +21,10 @@
 //     polygonization), and the wall clock of the whole `blender -b` process. Error columns:
 //     `blobtree verify` on each mesh (largest and mean vertex distance to the surface, relative to
 //     the voxel), Blender's mesh checked the same way against the same field;
-//   - start-up: `blobtree info` and `blobtree eval` (one point) on a one-point scene: fastest and
-//     median wall clock of 20 runs.
-// Runs under 2 s are repeated (best of 3); the wall clocks are of the whole process as a shell
-// runs it.
+//   - start-up: `blobtree info` and `blobtree eval` (one point) on a one-point scene, spawned
+//     directly (no shell): fastest and median wall clock of 20 runs, beside /bin/true's.
+// Runs under 2 s are repeated (best of 3); the wall clocks of render and mesh are of the whole
+// process as a shell runs it (the shell adds about a millisecond).
 //
 // Usage: bench_cli [--no-povray] [--no-blender] [--quick] [--blobtree PATH] [--dir DIR]
 //   --quick: R = 0.2 only, no 2-thread runs. PATH defaults to the blobtree binary of the build
@@ -34,6 +34,10 @@
 #include <blobtree/scene/scene.h>
 #include <blobtree/tree/program.h>
 #include <png.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -87,6 +91,27 @@ double runTimed(const std::string& cmd, std::string& out) {
     int status = pclose(p);
     double wall = now() - t0;
     return status == 0 ? wall : -1;
+}
+
+/// Runs @p argv[0] with the arguments @p argv directly (no shell), standard output and error
+/// to /dev/null; the wall clock from the spawn to the child's exit, negative if it failed.
+double spawnTimed(const std::vector<std::string>& argv) {
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+    double t0 = now();
+    pid_t pid = 0;
+    int rc = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) return -1;
+    int status = 0;
+    if (waitpid(pid, &status, 0) != pid) return -1;
+    double wall = now() - t0;
+    return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? wall : -1;
 }
 
 /// The number before " s -> " on the line starting with @p prefix (the time the command
@@ -501,22 +526,28 @@ int main(int argc, char** argv) {
                         fmt(bv.meanVertex / kVoxel, "%.2g").c_str());
     }
 
-    // Start-up
+    // Start-up: the process alone, spawned without a shell, beside /bin/true (the cost of
+    // spawning any process from this one)
     std::printf(
-        "\n**start-up** (one-point scene, 20 runs)\n\n| command | fastest (ms) | median (ms) |\n"
-        "|---|---|---|\n");
+        "\n**start-up** (one-point scene, 20 runs each, spawned directly; `/bin/true`: the cost "
+        "of spawning any process)\n\n| command | fastest (ms) | median (ms) |\n|---|---|---|\n");
     {
         std::string scene = dir + "/one.json", pts = dir + "/one.csv";
         std::ofstream(scene) << "{\"root\": {\"type\": \"point\", \"center\": [0, 0, 0], "
                                 "\"radius\": 1}}\n";
         std::ofstream(pts) << "0.5,0,0\n";
-        const std::pair<const char*, std::string> cmds[] = {
-            {"info", "'" + cli + "' info '" + scene + "' > /dev/null"},
-            {"eval", "'" + cli + "' eval '" + scene + "' -p '" + pts + "' > /dev/null"}};
+        const std::pair<const char*, std::vector<std::string>> cmds[] = {
+            {"`blobtree info`", {cli, "info", scene}},
+            {"`blobtree eval` (one point)", {cli, "eval", scene, "-p", pts}},
+            {"`/bin/true`", {"/bin/true"}}};
         for (const auto& c : cmds) {
             std::vector<double> t;
-            for (int k = 0; k < 20; ++k) t.push_back(runTimed(c.second, log));
+            for (int k = 0; k < 20; ++k) t.push_back(spawnTimed(c.second));
             std::sort(t.begin(), t.end());
+            if (t.front() < 0) {
+                std::printf("| %s | failed | |\n", c.first);
+                continue;
+            }
             std::printf("| %s | %.1f | %.1f |\n", c.first, 1e3 * t.front(), 1e3 * t[t.size() / 2]);
         }
     }
