@@ -1,11 +1,13 @@
 # module polygonize: sparse block sampling, marching cubes straight from the field, the neutral
-# IndexedMesh, mesh checks; optional adapters for OpenVDB (blobtree::vdb) and OpenMesh
+# IndexedMesh, its files (OBJ, PLY, STL, OFF), mesh checks; optional adapters for OpenVDB (blobtree::vdb) and OpenMesh
 # (blobtree::openmesh) in their own subdirectories and targets.
 find_package(TBB REQUIRED)
 
 blobtree_add_module(polygonize
     SOURCES
         src/indexed_mesh.cpp
+        src/mesh_files.cpp
+        src/mesh_file_readers.cpp
         src/block_select.cpp
         src/sampling.cpp
         src/marching_cubes.cpp

@@ -1,6 +1,6 @@
-# Tests of sampling, marching cubes, mesh checks, and the OpenVDB and OpenMesh adapters (the
+# Tests of sampling, marching cubes, mesh checks and files, and the OpenVDB and OpenMesh adapters (the
 # adapter tests only when the adapters are built).
-set(_sources test_mesh.cpp test_sampling.cpp test_marching_cubes.cpp test_verify.cpp)
+set(_sources test_mesh.cpp test_mesh_files.cpp test_sampling.cpp test_marching_cubes.cpp test_verify.cpp)
 set(_deps blobtree::polygonize)
 if(TARGET blobtree_vdb)
     list(APPEND _sources test_vdb.cpp)

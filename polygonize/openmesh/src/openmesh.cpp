@@ -32,28 +32,6 @@ private:
 
 }  // namespace
 
-MeshFormat meshFormatFromPath(const std::string& path) {
-    std::string ext = std::filesystem::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(),
-                   [](unsigned char c) { return char(std::tolower(c)); });
-    if (ext == ".obj") return MeshFormat::Obj;
-    if (ext == ".ply") return MeshFormat::Ply;
-    if (ext == ".stl") return MeshFormat::Stl;
-    if (ext == ".off") return MeshFormat::Off;
-    throw InvalidArgument("path", "unknown mesh format '" + ext + "' of '" + path +
-                                      "': use .obj, .ply, .stl or .off");
-}
-
-const char* meshFormatName(MeshFormat f) {
-    switch (f) {
-    case MeshFormat::Obj: return "obj";
-    case MeshFormat::Ply: return "ply";
-    case MeshFormat::Stl: return "stl";
-    case MeshFormat::Off: return "off";
-    }
-    return "?";
-}
-
 TriMesh toTriMesh(const IndexedMesh& mesh, OpenMeshReport* report) {
     QuietOpenMesh quiet;
     OpenMeshReport rep;

@@ -2,7 +2,9 @@
 /// @file mesh_io.h
 /// OpenMesh adapter (target blobtree::openmesh), without OpenMesh types in its interface:
 /// mesh files (OBJ, PLY, STL, OFF) through OpenMesh's IO, and OpenMesh's view of a mesh's
-/// topology. trimesh.h gives the conversions to and from OpenMesh's TriMesh.
+/// topology. trimesh.h gives the conversions to and from OpenMesh's TriMesh. The core's own
+/// writers and readers of the same formats (MeshFormat, MeshWriteOptions) are in
+/// mesh_files.h; these are a second implementation, for OpenMesh's users and as a check.
 ///
 /// OpenMesh's add_face refuses faces that would make an edge or a vertex non-manifold (it
 /// returns an invalid handle, silently). Every add_face result is checked here: refused faces
@@ -10,27 +12,12 @@
 /// so that no triangle is lost on the way to a file.
 
 #include <blobtree/polygonize/indexed_mesh.h>
+#include <blobtree/polygonize/mesh_files.h>
 
 #include <cstddef>
 #include <string>
 
 namespace blobtree {
-
-enum class MeshFormat { Obj, Ply, Stl, Off };
-
-/// The format named by the extension of @p path (.obj, .ply, .stl, .off; any case). Throws
-/// InvalidArgument (field "path") for any other extension.
-MeshFormat meshFormatFromPath(const std::string& path);
-const char* meshFormatName(MeshFormat f);
-
-struct MeshWriteOptions {
-    /// Binary PLY and STL (OBJ and OFF are always text).
-    bool binary = true;
-    /// Vertex normals in OBJ, PLY and OFF (when the mesh has them). STL stores face normals.
-    bool normals = true;
-    /// Significant digits of text formats (17 round-trips a double).
-    int precision = 17;
-};
 
 /// What OpenMesh made of a mesh.
 struct OpenMeshReport {
