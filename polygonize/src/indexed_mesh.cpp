@@ -10,7 +10,10 @@ namespace {
 /// Union-find with path halving.
 struct DisjointSets {
     std::vector<std::uint32_t> parent;
-    explicit DisjointSets(std::size_t n) : parent(n) {
+    explicit DisjointSets(std::size_t n) { reset(n); }
+    /// @p n singletons, reusing the storage.
+    void reset(std::size_t n) {
+        parent.resize(n);
         std::iota(parent.begin(), parent.end(), std::uint32_t(0));
     }
     std::uint32_t find(std::uint32_t x) {
@@ -26,6 +29,22 @@ struct DisjointSets {
         if (a != b) parent[std::max(a, b)] = std::min(a, b);
     }
 };
+
+/// Sorts [first, last): insertion sort for the short runs of a mesh's vertex rows (a few
+/// entries), std::sort beyond 16.
+template <typename T, typename Less>
+void sortSmall(T* first, T* last, Less less) {
+    if (last - first > 16) {
+        std::sort(first, last, less);
+        return;
+    }
+    for (T* i = first + (first != last ? 1 : 0); i < last; ++i) {
+        T x = *i;
+        T* j = i;
+        for (; j != first && less(x, *(j - 1)); --j) *j = *(j - 1);
+        *j = x;
+    }
+}
 
 bool validTriangle(const MeshTriangle& t, std::size_t n) {
     return t[0] < n && t[1] < n && t[2] < n;
@@ -67,70 +86,91 @@ MeshTopology analyzeMesh(const IndexedMesh& mesh) {
     for (char u : used) topo.vertices += u ? 1 : 0;
     topo.unusedVertices = nPoints - topo.vertices;
 
-    // Edges: sort directed half-edges by their undirected key
+    // Edges: the directed half-edges bucketed by their smaller vertex (counting sort into
+    // compressed rows), then each row, a few entries long, ordered by the larger vertex. Every
+    // undirected edge is one run of equal larger vertices in its row.
     struct HalfEdge {
-        std::uint64_t key;
+        std::uint32_t hi;
         bool forward;  // stored as (lo, hi) in the triangle's order
     };
-    std::vector<HalfEdge> halfEdges;
-    halfEdges.reserve(3 * faces.size());
+    std::vector<std::size_t> rowStart(nPoints + 1, 0);
     for (std::uint32_t f : faces) {
         const MeshTriangle& t = mesh.triangles[f];
-        for (int i = 0; i < 3; ++i) {
-            std::uint32_t a = t[i], b = t[(i + 1) % 3];
-            std::uint32_t lo = std::min(a, b), hi = std::max(a, b);
-            halfEdges.push_back({(std::uint64_t(lo) << 32) | hi, a < b});
+        for (int i = 0; i < 3; ++i) ++rowStart[std::min(t[i], t[(i + 1) % 3]) + 1];
+    }
+    for (std::size_t v = 0; v < nPoints; ++v) rowStart[v + 1] += rowStart[v];
+    std::vector<HalfEdge> halfEdges(rowStart[nPoints]);
+    {
+        std::vector<std::size_t> fill(rowStart.begin(), rowStart.end() - 1);
+        for (std::uint32_t f : faces) {
+            const MeshTriangle& t = mesh.triangles[f];
+            for (int i = 0; i < 3; ++i) {
+                std::uint32_t a = t[i], b = t[(i + 1) % 3];
+                halfEdges[fill[std::min(a, b)]++] = {std::max(a, b), a < b};
+            }
         }
     }
-    std::sort(halfEdges.begin(), halfEdges.end(),
-              [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; });
-    for (std::size_t i = 0; i < halfEdges.size();) {
-        std::size_t j = i;
-        while (j < halfEdges.size() && halfEdges[j].key == halfEdges[i].key) ++j;
-        std::size_t n = j - i;
-        ++topo.edges;
-        if (n == 1) ++topo.boundaryEdges;
-        if (n >= 3) ++topo.nonManifoldEdges;
-        if (n == 2 && halfEdges[i].forward == halfEdges[i + 1].forward) ++topo.misorientedEdges;
-        i = j;
+    auto byHi = [](const HalfEdge& x, const HalfEdge& y) { return x.hi < y.hi; };
+    for (std::size_t v = 0; v < nPoints; ++v) {
+        HalfEdge* first = halfEdges.data() + rowStart[v];
+        HalfEdge* last = halfEdges.data() + rowStart[v + 1];
+        sortSmall(first, last, byHi);
+        for (HalfEdge* i = first; i != last;) {
+            HalfEdge* j = i;
+            while (j != last && j->hi == i->hi) ++j;
+            std::ptrdiff_t n = j - i;
+            ++topo.edges;
+            if (n == 1) ++topo.boundaryEdges;
+            if (n >= 3) ++topo.nonManifoldEdges;
+            if (n == 2 && i[0].forward == i[1].forward) ++topo.misorientedEdges;
+            i = j;
+        }
     }
+    halfEdges = std::vector<HalfEdge>();
 
-    // Vertex fans: wedges (v; a, b) grouped by v, linked through shared neighbours
+    // Vertex fans: the wedges (a, b) of each vertex v in compressed rows by v, linked through
+    // shared neighbours by a union-find over the row
     struct Wedge {
-        std::uint32_t v, a, b;
+        std::uint32_t a, b;
     };
-    std::vector<Wedge> wedges;
-    wedges.reserve(3 * faces.size());
-    for (std::uint32_t f : faces) {
-        const MeshTriangle& t = mesh.triangles[f];
-        for (int i = 0; i < 3; ++i) wedges.push_back({t[i], t[(i + 1) % 3], t[(i + 2) % 3]});
-    }
-    std::sort(wedges.begin(), wedges.end(),
-              [](const Wedge& x, const Wedge& y) { return x.v < y.v; });
-    std::vector<std::uint32_t> neighbours;
-    for (std::size_t i = 0; i < wedges.size();) {
-        std::size_t j = i;
-        while (j < wedges.size() && wedges[j].v == wedges[i].v) ++j;
-        std::size_t n = j - i;
-        // Union-find over the wedges of this vertex, keyed by neighbour vertex
-        DisjointSets sets(n);
-        neighbours.clear();
-        for (std::size_t k = 0; k < n; ++k) {
-            neighbours.push_back(wedges[i + k].a);
-            neighbours.push_back(wedges[i + k].b);
+    std::fill(rowStart.begin(), rowStart.end(), 0);
+    for (std::uint32_t f : faces)
+        for (std::uint32_t v : mesh.triangles[f]) ++rowStart[v + 1];
+    for (std::size_t v = 0; v < nPoints; ++v) rowStart[v + 1] += rowStart[v];
+    std::vector<Wedge> wedges(rowStart[nPoints]);
+    {
+        std::vector<std::size_t> fill(rowStart.begin(), rowStart.end() - 1);
+        for (std::uint32_t f : faces) {
+            const MeshTriangle& t = mesh.triangles[f];
+            for (int i = 0; i < 3; ++i) wedges[fill[t[i]]++] = {t[(i + 1) % 3], t[(i + 2) % 3]};
         }
-        std::vector<std::uint32_t> order(neighbours.size());
-        std::iota(order.begin(), order.end(), std::uint32_t(0));
-        std::sort(order.begin(), order.end(),
-                  [&](std::uint32_t x, std::uint32_t y) { return neighbours[x] < neighbours[y]; });
-        for (std::size_t k = 1; k < order.size(); ++k)
-            if (neighbours[order[k]] == neighbours[order[k - 1]])
-                sets.unite(order[k] / 2, order[k - 1] / 2);
+    }
+    // (neighbour, wedge) pairs of one row
+    struct Link {
+        std::uint32_t neighbour, wedge;
+    };
+    std::vector<Link> links;
+    auto byNeighbour = [](const Link& x, const Link& y) { return x.neighbour < y.neighbour; };
+    DisjointSets sets(0);
+    for (std::size_t v = 0; v < nPoints; ++v) {
+        const auto n = static_cast<std::uint32_t>(rowStart[v + 1] - rowStart[v]);
+        if (n == 0) continue;
+        const Wedge* row = wedges.data() + rowStart[v];
+        links.clear();
+        for (std::uint32_t k = 0; k < n; ++k) {
+            links.push_back({row[k].a, k});
+            links.push_back({row[k].b, k});
+        }
+        sortSmall(links.data(), links.data() + links.size(), byNeighbour);
+        sets.reset(n);
+        for (std::size_t k = 1; k < links.size(); ++k)
+            if (links[k].neighbour == links[k - 1].neighbour)
+                sets.unite(links[k].wedge, links[k - 1].wedge);
         std::size_t groups = 0;
         for (std::uint32_t k = 0; k < n; ++k) groups += sets.find(k) == k ? 1 : 0;
         if (groups > 1) ++topo.nonManifoldVertices;
-        i = j;
     }
+    wedges = std::vector<Wedge>();
 
     // Connected components through shared vertices
     DisjointSets comps(nPoints);

@@ -230,3 +230,77 @@ TEST_CASE("atomic files: checked paths, nothing half-written", "[mesh][io]") {
     }
     std::filesystem::remove_all(dir);
 }
+
+#include <map>
+#include <set>
+
+TEST_CASE("mesh topology agrees with a brute-force count on random meshes", "[mesh]") {
+    // Random triangles over few points: non-manifold edges and vertices, misoriented pairs,
+    // repeated and out-of-range indices. The reference: a map from each undirected edge to
+    // the directions of its half-edges, and each vertex's wedges grouped by a flood fill.
+    std::mt19937_64 rng(11);
+    for (int round = 0; round < 40; ++round) {
+        INFO("round " << round);
+        IndexedMesh m;
+        std::uint32_t n = 4 + std::uint32_t(rng() % 30);
+        testing::Uniform u(-1, 1);
+        for (std::uint32_t i = 0; i < n; ++i) m.points.emplace_back(u(rng), u(rng), u(rng));
+        std::size_t faces = 1 + rng() % 80;
+        for (std::size_t f = 0; f < faces; ++f)
+            m.triangles.push_back({std::uint32_t(rng() % (n + 1)), std::uint32_t(rng() % n),
+                                   std::uint32_t(rng() % n)});
+        std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<bool>> edges;
+        std::map<std::uint32_t, std::vector<std::pair<std::uint32_t, std::uint32_t>>> wedges;
+        std::size_t valid = 0;
+        for (const MeshTriangle& t : m.triangles) {
+            if (t[0] >= n || t[1] >= n || t[2] >= n) continue;
+            if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
+            ++valid;
+            for (int i = 0; i < 3; ++i) {
+                std::uint32_t a = t[std::size_t(i)], b = t[std::size_t((i + 1) % 3)];
+                edges[{std::min(a, b), std::max(a, b)}].push_back(a < b);
+                wedges[a].push_back({b, t[std::size_t((i + 2) % 3)]});
+            }
+        }
+        std::size_t boundary = 0, nonManifold = 0, misoriented = 0, nonManifoldVertices = 0;
+        for (const auto& [key, dirs] : edges) {
+            boundary += dirs.size() == 1;
+            nonManifold += dirs.size() >= 3;
+            misoriented += dirs.size() == 2 && dirs[0] == dirs[1];
+        }
+        for (const auto& [v, w] : wedges) {
+            // Flood fill over wedges sharing a neighbour
+            std::vector<int> group(w.size(), -1);
+            int groups = 0;
+            for (std::size_t s = 0; s < w.size(); ++s) {
+                if (group[s] >= 0) continue;
+                std::vector<std::size_t> stack = {s};
+                group[s] = groups;
+                while (!stack.empty()) {
+                    std::size_t k = stack.back();
+                    stack.pop_back();
+                    for (std::size_t j = 0; j < w.size(); ++j) {
+                        bool linked = w[j].first == w[k].first || w[j].first == w[k].second ||
+                                      w[j].second == w[k].first || w[j].second == w[k].second;
+                        if (group[j] < 0 && linked) {
+                            group[j] = groups;
+                            stack.push_back(j);
+                        }
+                    }
+                }
+                ++groups;
+            }
+            nonManifoldVertices += groups > 1;
+        }
+        MeshTopology t = analyzeMesh(m);
+        CHECK(t.triangles == valid);
+        CHECK(t.vertices == wedges.size());
+        CHECK(t.edges == edges.size());
+        CHECK(t.boundaryEdges == boundary);
+        CHECK(t.nonManifoldEdges == nonManifold);
+        CHECK(t.misorientedEdges == misoriented);
+        CHECK(t.nonManifoldVertices == nonManifoldVertices);
+        CHECK(t.eulerCharacteristic ==
+              (long long)wedges.size() - (long long)edges.size() + (long long)valid);
+    }
+}
