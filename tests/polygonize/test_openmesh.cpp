@@ -114,3 +114,58 @@ TEST_CASE("openmesh: write and read errors", "[openmesh]") {
     CHECK_THROWS(writeMesh(m, path, MeshWriteOptions{true, true, 0}));
     CHECK(std::filesystem::file_size(path) == size);
 }
+
+namespace {
+
+/// @p x rounded to float (through a volatile: see test_mesh_files.cpp).
+Real roundToFloat(Real x) {
+    volatile float f = static_cast<float>(x);
+    return f;
+}
+
+std::vector<Vec3> roundToFloat(const std::vector<Vec3>& v) {
+    std::vector<Vec3> out;
+    for (const Vec3& p : v)
+        out.emplace_back(roundToFloat(p.x()), roundToFloat(p.y()), roundToFloat(p.z()));
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("openmesh: reads the core's mesh files to the same values", "[openmesh][files]") {
+    Scene s = torusScene();
+    Program p = s.compile();
+    MarchingCubesOptions o;
+    o.grid.voxelSize = s.feature / 4;
+    IndexedMesh mesh = marchingCubes(p, o);
+    for (const char* ext : {"obj", "ply", "stl", "off"}) {
+        for (bool binary : {true, false}) {
+            INFO(ext << (binary ? " binary" : " text"));
+            std::string path = tempPath(std::string("core.") + ext);
+            MeshWriteOptions wo;
+            wo.binary = binary;
+            writeMeshFile(mesh, path, wo);
+            OpenMeshReport rr;
+            IndexedMesh back = readMesh(path, &rr, /*weld=*/std::string(ext) == "stl");
+            CHECK(rr.importerComplexFaces == 0);
+            CHECK(back.triangleCount() == mesh.triangleCount());
+            // OpenMesh 9.0's readers hold single precision points: the file's values rounded
+            // to float (text holds the doubles, PLY and binary STL floats)
+            if (std::string(ext) == "stl") {
+                CHECK(back.vertexCount() == mesh.vertexCount());
+                CHECK(analyzeMesh(back).closedManifold());
+                continue;
+            }
+            CHECK(back.triangles == mesh.triangles);
+            CHECK(back.points == roundToFloat(mesh.points));
+            REQUIRE(back.hasNormals());
+            CHECK(back.normals == roundToFloat(mesh.normals));
+            // and our reader reads OpenMesh's files as OpenMesh does
+            std::string theirs = tempPath(std::string("openmesh.") + ext);
+            writeMesh(mesh, theirs, wo);
+            IndexedMesh ours = readMeshFile(theirs);
+            CHECK(ours.triangles == mesh.triangles);
+            CHECK(roundToFloat(ours.points) == readMesh(theirs, nullptr, false).points);
+        }
+    }
+}
