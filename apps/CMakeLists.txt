@@ -1,9 +1,9 @@
-# The blobtree command line. The executable links the core libraries only; the adapters it
-# uses (blobtree::openmesh for mesh files, blobtree::vdb for .vdb files and volumeToMesh) are
-# in plugin modules that it opens only for the commands that need them (adapter_plugin.h,
-# adapters.h), so that the other commands start without loading OpenMesh, OpenVDB and their
-# dependencies. In a build without an adapter, the commands and options that need it refuse to
-# run (exit status 2).
+# The blobtree command line. The executable links the core libraries only (they write the mesh
+# files); the adapters it uses (blobtree::openmesh for reading mesh files in `verify`,
+# blobtree::vdb for .vdb files and volumeToMesh) are in plugin modules that it opens only for
+# the commands that need them (adapter_plugin.h, adapters.h), so that the other commands start
+# without loading OpenMesh, OpenVDB and their dependencies. In a build without an adapter, the
+# commands and options that need it refuse to run (exit status 2).
 find_package(CLI11 REQUIRED)
 
 # Where the plugins are installed, and the same directory relative to the executable's.

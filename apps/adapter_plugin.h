@@ -1,7 +1,7 @@
 #pragma once
 /// @file adapter_plugin.h
 /// The interface between the `blobtree` executable and its adapter plugins: the modules
-/// libblobtree_cli_openmesh.so (mesh files, through blobtree::openmesh) and
+/// libblobtree_cli_openmesh.so (reading mesh files for `verify`, through blobtree::openmesh) and
 /// libblobtree_cli_vdb.so (.vdb files and volumeToMesh, through blobtree::vdb). The executable
 /// links neither OpenMesh nor OpenVDB; it opens a plugin (dlopen) only when a command needs it,
 /// so that the commands which need neither start without loading them (apps/adapters.h).
@@ -27,15 +27,15 @@
 namespace blobtree::cli {
 
 /// The revision of the tables below; changed with any change of their layout or meaning.
-constexpr int kPluginAbi = 1;
+constexpr int kPluginAbi = 2;
 
 /// The sizes of the types that cross the boundary, in one number: a plugin built from other
 /// headers than the executable is refused instead of misreading them.
 constexpr std::size_t pluginLayoutKey() {
     std::size_t key = 0;
     for (std::size_t size :
-         {sizeof(std::string), sizeof(IndexedMesh), sizeof(SampledGrid), sizeof(MeshWriteOptions),
-          sizeof(OpenMeshReport), sizeof(VolumeMeshOptions), sizeof(ErrorKind)}) {
+         {sizeof(std::string), sizeof(IndexedMesh), sizeof(SampledGrid), sizeof(OpenMeshReport),
+          sizeof(VolumeMeshOptions), sizeof(ErrorKind)}) {
         key = key * 1000003u + size;
     }
     return key;
@@ -61,15 +61,10 @@ struct PluginHeader {
     std::size_t layoutKey;
 };
 
-/// libblobtree_cli_openmesh.so: blobtree::openmesh's mesh files (mesh_io.h).
+/// libblobtree_cli_openmesh.so: blobtree::openmesh's mesh reader (mesh_io.h). The command line
+/// writes mesh files with the core's writers (mesh_files.h).
 struct OpenMeshPluginApi {
     PluginHeader header;
-    /// meshFormatFromPath: refuses an unknown extension.
-    void (*checkMeshPath)(const std::string& path, PluginFailure& failure);
-    /// writeMesh.
-    void (*writeMesh)(const IndexedMesh& mesh, const std::string& path,
-                      const MeshWriteOptions& options, OpenMeshReport* report,
-                      PluginFailure& failure);
     /// readMesh, into @p mesh.
     void (*readMesh)(const std::string& path, OpenMeshReport* report, bool weld, IndexedMesh& mesh,
                      PluginFailure& failure);

@@ -136,19 +136,6 @@ MeshFiles::MeshFiles(const std::string& what) {
 #endif
 }
 
-void MeshFiles::checkPath(const std::string& path) const {
-    PluginFailure failure;
-    m_api->checkMeshPath(path, failure);
-    throwIfFailed(failure);
-}
-
-void MeshFiles::write(const IndexedMesh& mesh, const std::string& path,
-                      const MeshWriteOptions& options, OpenMeshReport* report) const {
-    PluginFailure failure;
-    m_api->writeMesh(mesh, path, options, report, failure);
-    throwIfFailed(failure);
-}
-
 IndexedMesh MeshFiles::read(const std::string& path, OpenMeshReport* report, bool weld) const {
     PluginFailure failure;
     IndexedMesh mesh;

@@ -23,16 +23,13 @@ namespace blobtree::cli {
 struct OpenMeshPluginApi;
 struct VdbPluginApi;
 
-/// Mesh files through OpenMesh (blobtree::openmesh, mesh_io.h).
+/// Mesh files read through OpenMesh (blobtree::openmesh, mesh_io.h), with OpenMesh's report on
+/// them. (Mesh files are written by the core's writers, mesh_files.h.)
 class MeshFiles {
   public:
     /// @p what names the command or option in the message if the adapter is missing.
     explicit MeshFiles(const std::string& what);
 
-    /// Throws InvalidArgument (field "path") unless the extension names a mesh format.
-    void checkPath(const std::string& path) const;
-    void write(const IndexedMesh& mesh, const std::string& path,
-               const MeshWriteOptions& options = {}, OpenMeshReport* report = nullptr) const;
     IndexedMesh read(const std::string& path, OpenMeshReport* report = nullptr,
                      bool weld = true) const;
 

@@ -4,6 +4,7 @@
 
 #include <blobtree/polygonize/errors.h>
 #include <blobtree/polygonize/marching_cubes.h>
+#include <blobtree/polygonize/mesh_files.h>
 #include <blobtree/polygonize/sampling.h>
 
 #include <chrono>
@@ -28,14 +29,13 @@ struct MeshOptions {
 };
 
 int runMesh(const MeshOptions& opt) {
-    MeshFiles meshFiles("mesh: writing mesh files");
     std::optional<VdbFiles> vdb;
     if (opt.method == "vdb") vdb.emplace("mesh --method vdb");
     Scene scene = loadSceneArgument(opt.scene);
     if (opt.voxelSize < 0 || opt.resolution < 0)
         throw InputError("--voxel-size and --resolution must be positive");
     if (!(opt.adaptivity >= 0 && opt.adaptivity <= 1)) throw InputError("--adaptivity must be in [0, 1]");
-    meshFiles.checkPath(opt.output);  // refuses an unknown extension
+    meshFormatFromPath(opt.output);  // refuses an unknown extension
     checkWritable(opt.output);
     Program program = compileScene(scene, opt.scene);
     GridOptions grid;
@@ -60,8 +60,7 @@ int runMesh(const MeshOptions& opt) {
         vo.normalsFrom = &program;
         mesh = vdb->volumeToMesh(sampled, vo);
     }
-    OpenMeshReport report;
-    meshFiles.write(mesh, opt.output, MeshWriteOptions{}, &report);
+    writeMeshFile(mesh, opt.output);
     double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!opt.quiet) {
         MeshTopology topo = analyzeMesh(mesh);

@@ -1,6 +1,7 @@
 // The `blobtree` command line, run as a separate process: exit statuses, one-line errors,
 // nothing written on refused input, and the info and eval subcommands.
 
+#include <blobtree/polygonize/mesh_files.h>
 #include <blobtree/scene/scene.h>
 #include <blobtree/tree/program.h>
 #include <dirent.h>
@@ -509,7 +510,7 @@ TEST_CASE("cli: mesh, verify and sample a blob; bad input exits 2 and writes not
     CHECK(j["topology"]["boundary_edges"] == 0);
     CHECK(j["topology"]["non_manifold_edges"] == 0);
     CHECK(j["topology"]["euler_characteristic"] == 2);
-    // The sphere of radius 1; vertices are written in single precision by OpenMesh's writers.
+    // The sphere of radius 1; verify reads the vertices through OpenMesh, in single precision.
     CHECK(j["vertex_distance"]["max"].get<double>() < 1e-6);
     CHECK(j["rays"]["agreement"].get<double>() > 0.99);
     r = run(dir, "sample s.json -o f.vdb --resolution 24 --quiet");
@@ -589,13 +590,13 @@ TEST_CASE("cli: progress on a redirected standard error is one line per stage", 
     REQUIRE(r.status == 0);
     CHECK(r.err.empty());
 #endif
-#if BLOBTREE_HAVE_OPENMESH
     r = run(dir, "mesh s.json -o m.obj --resolution 32");
     REQUIRE(r.status == 0);
     checkProgressLog(r.err, "mesh: ");
     r = run(dir, "mesh s.json -o m.obj --resolution 32 --quiet");
     REQUIRE(r.status == 0);
     CHECK(r.err.empty());
+#if BLOBTREE_HAVE_OPENMESH
     r = run(dir, "verify s.json --mesh m.obj --rays 64 --progress");
     REQUIRE(r.status == 0);
     CHECK(r.err.find('\r') == std::string::npos);
@@ -652,6 +653,35 @@ TEST_CASE("cli: two renders to one path both succeed with one whole image", "[cl
     for (const std::string& n : dir.entries()) CHECK(n.find(".tmp") == std::string::npos);
 }
 
+TEST_CASE("cli: mesh writes every format with the core's writers, no plugin needed",
+          "[cli][mesh]") {
+    TempDir dir;
+    dir.write("s.json", kUnitSphere);
+    TempDir noPlugins;
+    const std::string env = "BLOBTREE_PLUGIN_DIR='" + noPlugins.path() + "'";
+    for (const char* ext : {"obj", "ply", "stl", "off"}) {
+        std::string name = std::string("m.") + ext;
+        Result r = runProgram(dir, env, BLOBTREE_EXE, "mesh s.json -o " + name + " --resolution 20");
+        INFO(name << ": " << r.err);
+        REQUIRE(r.status == 0);
+        blobtree::IndexedMesh mesh = blobtree::readMeshFile(dir.file(name));
+        blobtree::MeshTopology topo = blobtree::analyzeMesh(mesh);
+        CHECK(topo.closedManifold());
+        CHECK(topo.eulerCharacteristic == 2);
+        // The summary line counts what the file holds (but in STL, which merges the points
+        // that the surface's passage through grid corners (1, 0, 0), ... makes coincide)
+        if (std::string(ext) != "stl")
+            CHECK(r.err.find("mesh: " + std::to_string(topo.vertices) + " vertices, " +
+                             std::to_string(topo.triangles) + " triangles, 0 boundary") !=
+                  std::string::npos);
+        // On the unit sphere, to float precision (PLY, STL) or exactly as computed (text)
+        double worst = 0;
+        for (const blobtree::Vec3& p : mesh.points) worst = std::max(worst, std::abs(p.norm() - 1));
+        CHECK(worst < 1e-6);
+    }
+    for (const std::string& n : dir.entries()) CHECK(n.find(".tmp") == std::string::npos);
+}
+
 #if !BLOBTREE_HAVE_OPENVDB || !BLOBTREE_HAVE_OPENMESH
 TEST_CASE("cli: commands that need a missing adapter exit 2 and write nothing", "[cli][adapters]") {
     TempDir dir;
@@ -673,9 +703,6 @@ TEST_CASE("cli: commands that need a missing adapter exit 2 and write nothing", 
 #endif
 #endif
 #if !BLOBTREE_HAVE_OPENMESH
-    cases.push_back({"mesh s.json -o out.obj",
-                     "blobtree: mesh: writing mesh files needs OpenMesh, and this blobtree was "
-                     "built without it (BLOBTREE_WITH_OPENMESH=OFF)\n"});
     cases.push_back({"verify s.json --mesh m.obj",
                      "blobtree: verify: reading mesh files needs OpenMesh, and this blobtree was "
                      "built without it (BLOBTREE_WITH_OPENMESH=OFF)\n"});

@@ -1,7 +1,8 @@
 // The command line's adapter plugins (apps/adapter_plugin.h): the commands that need no adapter
-// load neither OpenVDB nor OpenMesh; the others find their plugin beside the executable, in
-// the install layout and through BLOBTREE_PLUGIN_DIR; a missing or broken plugin exits 2 with
-// one line and writes nothing.
+// (mesh with the default method among them: the core writes mesh files) load neither OpenVDB
+// nor OpenMesh; the others (verify, sample, mesh --method vdb) find their plugin beside the
+// executable, in the install layout and through BLOBTREE_PLUGIN_DIR; a missing or broken
+// plugin exits 2 with one line and writes nothing.
 
 #include <catch2/catch.hpp>
 #include <string>
@@ -28,7 +29,7 @@ void copyFile(const std::string& from, const std::string& to) {
 
 }  // namespace
 
-TEST_CASE("plugins: info, eval and an error exit load neither OpenVDB nor OpenMesh",
+TEST_CASE("plugins: info, eval, render, mesh and an error exit load neither OpenVDB nor OpenMesh",
           "[cli][plugins]") {
     TempDir dir;
     dir.write("s.json", kUnitSphere);
@@ -40,7 +41,8 @@ TEST_CASE("plugins: info, eval and an error exit load neither OpenVDB nor OpenMe
     };
     for (const Case& c : {Case{"info s.json", 0}, Case{"eval s.json --points pts.csv", 0},
                           Case{"info missing.json", 2},
-                          Case{"render s.json -o i.png --width 4 --height 4 --quiet", 0}}) {
+                          Case{"render s.json -o i.png --width 4 --height 4 --quiet", 0},
+                          Case{"mesh s.json -o m.ply --resolution 8 -q", 0}}) {
         Result r = runProgram(dir, debug, BLOBTREE_EXE, c.args);
         INFO(c.args << ": " << r.err);
         CHECK(r.status == c.status);
@@ -54,12 +56,12 @@ TEST_CASE("plugins: info, eval and an error exit load neither OpenVDB nor OpenMe
     }
 #if BLOBTREE_HAVE_OPENMESH
     // The same log shows the plugins of the commands that need them.
-    Result mesh = runProgram(dir, debug, BLOBTREE_EXE, "mesh s.json -o m.ply --resolution 8 -q");
-    CHECK(mesh.status == 0);
-    if (loaded(mesh.err, "libstdc++")) {
-        CHECK(loaded(mesh.err, "libblobtree_cli_openmesh.so"));
-        CHECK(loaded(mesh.err, "libOpenMesh"));
-        CHECK_FALSE(loaded(mesh.err, "libopenvdb"));
+    Result verify = runProgram(dir, debug, BLOBTREE_EXE, "verify s.json --mesh m.ply --rays 16");
+    CHECK(verify.status == 0);
+    if (loaded(verify.err, "libstdc++")) {
+        CHECK(loaded(verify.err, "libblobtree_cli_openmesh.so"));
+        CHECK(loaded(verify.err, "libOpenMesh"));
+        CHECK_FALSE(loaded(verify.err, "libopenvdb"));
     }
 #endif
 #if BLOBTREE_HAVE_OPENVDB
@@ -89,8 +91,6 @@ TEST_CASE("plugins: a missing or broken plugin exits 2 with one line and writes 
         std::string args, message;
     };
     std::vector<Case> cases = {
-        {"mesh s.json -o out.obj",
-         "blobtree: mesh: writing mesh files needs " + openMesh + notFound},
         {"verify s.json --mesh m.obj",
          "blobtree: verify: reading mesh files needs " + openMesh + notFound},
         {"sample s.json -o f.vdb", "blobtree: sample needs " + openVdb + notFound},
@@ -104,17 +104,18 @@ TEST_CASE("plugins: a missing or broken plugin exits 2 with one line and writes 
         CHECK(dir.entries() == std::vector<std::string>{"m.obj", "s.json"});
     };
     for (const Case& c : cases) check(c);
-    // The commands that need no plugin still run
+    // The commands that need no plugin still run, mesh with the default method among them
     CHECK(runProgram(dir, env, BLOBTREE_EXE, "info s.json").status == 0);
-
-    // With only the OpenMesh plugin, the vdb method is refused and mc works
-    copyFile(BLOBTREE_OPENMESH_PLUGIN, plugins.file("libblobtree_cli_openmesh.so"));
-    check({"mesh s.json -o out.obj --method vdb",
-           "blobtree: mesh --method vdb needs " + openVdb + notFound});
     Result mc = runProgram(dir, env, BLOBTREE_EXE, "mesh s.json -o out.obj --resolution 8 -q");
     CHECK(mc.status == 0);
     CHECK(exists(dir.file("out.obj")));
     std::remove(dir.file("out.obj").c_str());
+
+    // With only the OpenMesh plugin, the vdb method is refused and verify works
+    copyFile(BLOBTREE_OPENMESH_PLUGIN, plugins.file("libblobtree_cli_openmesh.so"));
+    check({"mesh s.json -o out.obj --method vdb",
+           "blobtree: mesh --method vdb needs " + openVdb + notFound});
+    CHECK(runProgram(dir, env, BLOBTREE_EXE, "verify s.json --mesh m.obj --rays 16").status == 0);
 
     // A file that is no shared library, and a library without the entry point
     plugins.write("libblobtree_cli_vdb.so", "not a library");
@@ -170,17 +171,20 @@ TEST_CASE("plugins: found beside the executable, in the install layout and by th
     // The variable wins over both: an empty directory makes the installed copy refuse
     TempDir empty;
     r = runProgram(dir, "BLOBTREE_PLUGIN_DIR='" + empty.path() + "'", installed,
-                   "mesh s.json -o none.ply -q");
+                   "verify s.json --mesh installed.ply --rays 64");
     CHECK(r.status == 2);
-    CHECK(!exists(dir.file("none.ply")));
+    CHECK(oneLine(r.err));
     // and the plugins' directory makes a lone copy of the executable work
     TempDir alone;
     copyFile(BLOBTREE_EXE, alone.file("blobtree"));
-    r = runProgram(dir, "", alone.file("blobtree"), "mesh s.json -o lone.ply -q");
+    r = runProgram(dir, "", alone.file("blobtree"), "verify s.json --mesh installed.ply --rays 64");
     CHECK(r.status == 2);
     CHECK(oneLine(r.err));
     r = runProgram(dir, "BLOBTREE_PLUGIN_DIR='" + prefix.file("lib/blobtree") + "'",
-                   alone.file("blobtree"), "mesh s.json -o lone.ply --resolution 12 -q");
+                   alone.file("blobtree"), "verify s.json --mesh installed.ply --rays 64");
+    CHECK(r.status == 0);
+    // The mesh files need no plugin: the lone copy writes the same file
+    r = runProgram(dir, "", alone.file("blobtree"), "mesh s.json -o lone.ply --resolution 12 -q");
     CHECK(r.status == 0);
     CHECK(readFile(dir.file("lone.ply")) == readFile(dir.file("built.ply")));
 }
