@@ -125,8 +125,7 @@ class TextCursor {
         if (*first == '+') ++first;
         long long v = 0;
         std::from_chars_result r = std::from_chars(first, last, v);
-        if (r.ec != std::errc() ||
-            (r.ptr != last && !isSpace(*r.ptr) && !(slash && *r.ptr == '/')))
+        if (r.ec != std::errc() || (r.ptr != last && !isSpace(*r.ptr) && !(slash && *r.ptr == '/')))
             error(std::string(what) + " '" + token() + "' is not an integer");
         m_pos = std::size_t(r.ptr - m_data.data());
         return v;
@@ -179,11 +178,11 @@ enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64
 
 bool plyType(std::string_view name, PlyType& type) {
     static const std::pair<const char*, PlyType> kNames[] = {
-        {"char", PlyType::Int8},     {"int8", PlyType::Int8},       {"uchar", PlyType::UInt8},
-        {"uint8", PlyType::UInt8},   {"short", PlyType::Int16},     {"int16", PlyType::Int16},
-        {"ushort", PlyType::UInt16}, {"uint16", PlyType::UInt16},   {"int", PlyType::Int32},
-        {"int32", PlyType::Int32},   {"uint", PlyType::UInt32},     {"uint32", PlyType::UInt32},
-        {"float", PlyType::Float32}, {"float32", PlyType::Float32}, {"double", PlyType::Float64},
+        {"char", PlyType::Int8},      {"int8", PlyType::Int8},       {"uchar", PlyType::UInt8},
+        {"uint8", PlyType::UInt8},    {"short", PlyType::Int16},     {"int16", PlyType::Int16},
+        {"ushort", PlyType::UInt16},  {"uint16", PlyType::UInt16},   {"int", PlyType::Int32},
+        {"int32", PlyType::Int32},    {"uint", PlyType::UInt32},     {"uint32", PlyType::UInt32},
+        {"float", PlyType::Float32},  {"float32", PlyType::Float32}, {"double", PlyType::Float64},
         {"float64", PlyType::Float64}};
     for (const auto& entry : kNames) {
         if (name == entry.first) {
@@ -419,7 +418,8 @@ void readPlyBody(const PlyHeader& header, Source& src, IndexedMesh& mesh) {
                 if (p.name == kCoords[c]) xyz[c] = int(k);
                 if (p.name == kNormals[c]) nxyz[c] = int(k);
             }
-            if (p.list && (p.name == "vertex_indices" || p.name == "vertex_index")) indices = int(k);
+            if (p.list && (p.name == "vertex_indices" || p.name == "vertex_index"))
+                indices = int(k);
         }
         if (isVertex && (xyz[0] < 0 || xyz[1] < 0 || xyz[2] < 0))
             src.error("element vertex has no properties x, y and z");
@@ -438,9 +438,9 @@ void readPlyBody(const PlyHeader& header, Source& src, IndexedMesh& mesh) {
                     values[k] = src.value(p.type, e.name);
                     continue;
                 }
-                std::uint64_t n = plyIndex(src, src.value(p.countType, e.name),
-                                           src.remaining() / Source::kMinValueBytes + 1,
-                                           "list count");
+                std::uint64_t n =
+                    plyIndex(src, src.value(p.countType, e.name),
+                             src.remaining() / Source::kMinValueBytes + 1, "list count");
                 const bool keep = isFace && int(k) == indices;
                 if (keep) {
                     if (n < 3) src.error("a face of " + std::to_string(n) + " < 3 vertices");
@@ -705,8 +705,9 @@ IndexedMesh readStl(std::string_view data, const std::string& name) {
     while (start < data.size() && isSpace(data[start])) ++start;
     if (data.size() - start >= 5 && equalsIgnoringCase(data.substr(start, 5), "solid"))
         return readStlAscii(data, name);
-    if (data.size() < 84) fail(name, "too short for a binary STL file (" +
-                                         std::to_string(data.size()) + " < 84 bytes)");
+    if (data.size() < 84)
+        fail(name,
+             "too short for a binary STL file (" + std::to_string(data.size()) + " < 84 bytes)");
     std::uint32_t count = 0;
     std::memcpy(&count, data.data() + 80, 4);
     if constexpr (!kLittleEndian) count = __builtin_bswap32(count);

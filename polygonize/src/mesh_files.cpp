@@ -104,9 +104,9 @@ char* putText(char* p, std::string_view s) {
 /// @p v as text: the shortest round trip (precision 17) or @p precision significant digits.
 char* putReal(char* p, double v, int precision) {
     // 32 bytes hold any double in either form ("-2.2250738585072014e-308" is 24)
-    std::to_chars_result r = precision >= 17
-                                 ? std::to_chars(p, p + 32, v)
-                                 : std::to_chars(p, p + 32, v, std::chars_format::general, precision);
+    std::to_chars_result r =
+        precision >= 17 ? std::to_chars(p, p + 32, v)
+                        : std::to_chars(p, p + 32, v, std::chars_format::general, precision);
     return r.ptr;
 }
 
@@ -142,7 +142,7 @@ Vec3 faceNormal(const IndexedMesh& mesh, const MeshTriangle& t) {
 
 /// What every writer checks first: the precision, the points and the index range.
 void checkMesh(const IndexedMesh& mesh, MeshFormat format, const MeshWriteOptions& options,
-                   bool normals) {
+               bool normals) {
     if (options.precision < 1 || options.precision > 17)
         throw InvalidArgument("precision", "the precision must lie in [1, 17] digits");
     // PLY's indices are int (signed 32 bits)
@@ -153,8 +153,8 @@ void checkMesh(const IndexedMesh& mesh, MeshFormat format, const MeshWriteOption
         if (!mesh.points[i].allFinite())
             throw InvalidArgument("mesh", "point " + std::to_string(i) + " is not finite");
         if (normals && !mesh.normals[i].allFinite())
-            throw InvalidArgument("mesh", "the normal of point " + std::to_string(i) +
-                                              " is not finite");
+            throw InvalidArgument("mesh",
+                                  "the normal of point " + std::to_string(i) + " is not finite");
     }
 }
 
@@ -190,10 +190,10 @@ void writePly(const IndexedMesh& mesh, bool normals, std::size_t faces,
         for (int k = 0; k < (normals ? 6 : 3); ++k) {
             float v = static_cast<float>(k < 3 ? mesh.points[i][k] : mesh.normals[i][k - 3]);
             if (k > 0) *p++ = ' ';
-            p = options.precision >= 17 ? std::to_chars(p, p + 32, v).ptr
-                                        : std::to_chars(p, p + 32, v, std::chars_format::general,
-                                                        options.precision)
-                                              .ptr;
+            p = options.precision >= 17
+                    ? std::to_chars(p, p + 32, v).ptr
+                    : std::to_chars(p, p + 32, v, std::chars_format::general, options.precision)
+                          .ptr;
         }
         *p++ = '\n';
         out.advance(p);
@@ -324,7 +324,7 @@ void encode(const IndexedMesh& mesh, MeshFormat format, const MeshWriteOptions& 
 std::string encodeMesh(const IndexedMesh& mesh, MeshFormat format, const MeshWriteOptions& options,
                        MeshWriteReport* report) {
     checkMesh(mesh, format, options,
-                  options.normals && mesh.hasNormals() && format != MeshFormat::Stl);
+              options.normals && mesh.hasNormals() && format != MeshFormat::Stl);
     std::string bytes;
     ByteSink sink([&](const char* data, std::size_t size) { bytes.append(data, size); });
     encode(mesh, format, options, report, sink);
@@ -335,7 +335,7 @@ void writeMeshFile(const IndexedMesh& mesh, const std::string& path,
                    const MeshWriteOptions& options, MeshWriteReport* report) {
     MeshFormat format = meshFormatFromPath(path);
     checkMesh(mesh, format, options,
-                  options.normals && mesh.hasNormals() && format != MeshFormat::Stl);
+              options.normals && mesh.hasNormals() && format != MeshFormat::Stl);
     AtomicFileOptions fileOptions;
     fileOptions.allowEmpty = true;  // an empty OBJ file is a valid empty mesh
     AtomicFile file(path, fileOptions);

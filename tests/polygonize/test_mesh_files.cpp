@@ -3,16 +3,15 @@
 // supported variant (PLY endiannesses and types, OBJ corner forms, OFF variants, ASCII STL);
 // malformed files refused with IoError naming the position; failed writes leave no file.
 
-#include "scenes.h"
-
 #include <blobtree/polygonize/marching_cubes.h>
 #include <blobtree/polygonize/mesh_files.h>
 
 #include <catch2/catch.hpp>
-
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+
+#include "scenes.h"
 
 using namespace blobtree;
 using namespace blobtree::testing;
@@ -92,8 +91,8 @@ TEST_CASE("mesh files: every writer read back to the stored values", "[mesh][fil
     for (MeshFormat f : {MeshFormat::Ply, MeshFormat::Obj, MeshFormat::Off, MeshFormat::Stl}) {
         for (bool binary : {true, false}) {
             for (bool normals : {true, false}) {
-                INFO(meshFormatName(f) << (binary ? " binary" : " text")
-                                       << (normals ? " normals" : ""));
+                INFO(meshFormatName(f)
+                     << (binary ? " binary" : " text") << (normals ? " normals" : ""));
                 MeshWriteOptions wo;
                 wo.binary = binary;
                 wo.normals = normals;
@@ -115,8 +114,7 @@ TEST_CASE("mesh files: every writer read back to the stored values", "[mesh][fil
                 CHECK(back.triangles == mesh.triangles);
                 CHECK(back.points == (single ? toFloat(mesh.points) : mesh.points));
                 CHECK(back.hasNormals() == normals);
-                if (normals)
-                    CHECK(back.normals == (single ? toFloat(mesh.normals) : mesh.normals));
+                if (normals) CHECK(back.normals == (single ? toFloat(mesh.normals) : mesh.normals));
             }
         }
     }
@@ -173,8 +171,9 @@ TEST_CASE("mesh files: files on disk, precision, skipped triangles", "[mesh][fil
                         std::to_string(mesh.triangleCount()) +
                         "\nproperty list uchar int vertex_indices\nend_header\n",
                     0) == 0);
-    CHECK(encodeMesh(m, MeshFormat::Obj) == "# 3 vertices, 2 faces\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"
-                                            "f 1 2 3\nf 3 2 1\n");
+    CHECK(encodeMesh(m, MeshFormat::Obj) ==
+          "# 3 vertices, 2 faces\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"
+          "f 1 2 3\nf 3 2 1\n");
     CHECK(encodeMesh(m, MeshFormat::Off) == "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 2 1 0\n");
     std::string stl = encodeMesh(m, MeshFormat::Stl);
     CHECK(stl.size() == 84 + 2 * 50);
@@ -223,8 +222,8 @@ TEST_CASE("mesh files: write errors leave no file", "[mesh][files]") {
     // A directory that cannot be written
     std::filesystem::path locked = dir / "locked";
     std::filesystem::create_directories(locked);
-    std::filesystem::permissions(locked, std::filesystem::perms::owner_read |
-                                             std::filesystem::perms::owner_exec);
+    std::filesystem::permissions(
+        locked, std::filesystem::perms::owner_read | std::filesystem::perms::owner_exec);
     if (!std::ofstream((locked / "probe").string())) {  // root may write anyway
         CHECK_THROWS_AS(writeMeshFile(m, (locked / "m.stl").string()), IoError);
         CHECK(std::filesystem::is_empty(locked));
@@ -296,8 +295,8 @@ TEST_CASE("mesh files: hand-written OBJ, OFF and ASCII STL", "[mesh][files]") {
             "f 1 2 3\nf 1/1 2/2 3/1\nf -4//1 -3//1 -2//1 -1//1\nf\t1/1/1  2/2/1 3/1/1\r\n";
         IndexedMesh m = parse(text, MeshFormat::Obj);
         CHECK(m.points.size() == 4);
-        CHECK(m.triangles == std::vector<MeshTriangle>{
-                                 {0, 1, 2}, {0, 1, 2}, {0, 1, 2}, {0, 2, 3}, {0, 1, 2}});
+        CHECK(m.triangles ==
+              std::vector<MeshTriangle>{{0, 1, 2}, {0, 1, 2}, {0, 1, 2}, {0, 2, 3}, {0, 1, 2}});
         REQUIRE(m.hasNormals());
         CHECK(m.normals[3] == Vec3(0, 0, 1));
         // vn as many as v, no corner normals: taken in order
@@ -310,18 +309,20 @@ TEST_CASE("mesh files: hand-written OBJ, OFF and ASCII STL", "[mesh][files]") {
                    .hasNormals());
     }
     SECTION("OFF, NOFF, COFF with comments and colours") {
-        IndexedMesh m = parse("OFF\n# a square\n4 2 0\n0 0 0\n1 0 0\n1 1 0 # corner\n0 1 0\n"
-                              "4 0 1 2 3 255 0 0\n3 0 2 3\n",
-                              MeshFormat::Off);
+        IndexedMesh m = parse(
+            "OFF\n# a square\n4 2 0\n0 0 0\n1 0 0\n1 1 0 # corner\n0 1 0\n"
+            "4 0 1 2 3 255 0 0\n3 0 2 3\n",
+            MeshFormat::Off);
         CHECK(m.points.size() == 4);
         CHECK(m.triangles == std::vector<MeshTriangle>{{0, 1, 2}, {0, 2, 3}, {0, 2, 3}});
-        IndexedMesh n = parse("NOFF 3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n",
-                              MeshFormat::Off);
+        IndexedMesh n =
+            parse("NOFF 3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n", MeshFormat::Off);
         REQUIRE(n.hasNormals());
         CHECK(n.normals[2] == Vec3(0, 0, 1));
-        IndexedMesh c = parse("COFF\n3 1 0\n0 0 0 1 0 0 1\n1 0 0 0 1 0 1\n0 1 0 0 0 1 1\n"
-                              "3 0 1 2\n",
-                              MeshFormat::Off);
+        IndexedMesh c = parse(
+            "COFF\n3 1 0\n0 0 0 1 0 0 1\n1 0 0 0 1 0 1\n0 1 0 0 0 1 1\n"
+            "3 0 1 2\n",
+            MeshFormat::Off);
         CHECK(c.points[1] == Vec3(1, 0, 0));
         CHECK(!c.hasNormals());
     }
@@ -357,13 +358,15 @@ TEST_CASE("mesh files: malformed files are refused with their position", "[mesh]
         MeshFormat format;
         std::string data, message;
     };
-    const std::string plyHead = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                                "property float y\nproperty float z\nelement face 1\n"
-                                "property list uchar int vertex_indices\nend_header\n";
-    const std::string binHead = "ply\nformat binary_little_endian 1.0\nelement vertex 1\n"
-                                "property float x\nproperty float y\nproperty float z\n"
-                                "element face 1\nproperty list uchar int vertex_indices\n"
-                                "end_header\n";
+    const std::string plyHead =
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+        "property float y\nproperty float z\nelement face 1\n"
+        "property list uchar int vertex_indices\nend_header\n";
+    const std::string binHead =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 1\n"
+        "property float x\nproperty float y\nproperty float z\n"
+        "element face 1\nproperty list uchar int vertex_indices\n"
+        "end_header\n";
     std::string zeros = bytes(0.0f) + bytes(0.0f) + bytes(0.0f);
     const std::vector<Case> cases = {
         {MeshFormat::Ply, "", "not a PLY file"},
@@ -383,14 +386,15 @@ TEST_CASE("mesh files: malformed files are refused with their position", "[mesh]
         {MeshFormat::Ply, plyHead + "0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "a face of 2 < 3"},
         {MeshFormat::Ply, plyHead + "0 0 0\n1 0 0\n0 1 0\n3 0 1.5 2\n", "not an integer"},
         {MeshFormat::Ply, plyHead + "0 0 0\n1 0 0\n0 1 0\n", "found the end of the file"},
-        {MeshFormat::Ply, "ply\nformat ascii 1.0\nelement vertex 1000\nproperty float x\n"
-                          "property float y\nproperty float z\nend_header\n0 0 0\n",
+        {MeshFormat::Ply,
+         "ply\nformat ascii 1.0\nelement vertex 1000\nproperty float x\n"
+         "property float y\nproperty float z\nend_header\n0 0 0\n",
          "do not fit"},
         {MeshFormat::Ply, binHead + zeros + "\xff", "byte "},
         {MeshFormat::Ply, binHead + zeros + "\x03" + bytes(0) + bytes(0) + bytes(1),
          "vertex index 1"},
-        {MeshFormat::Ply, binHead + bytes(0.0f) + bytes(NAN) + bytes(0.0f) + "\x03" + bytes(0) +
-                              bytes(0) + bytes(0),
+        {MeshFormat::Ply,
+         binHead + bytes(0.0f) + bytes(NAN) + bytes(0.0f) + "\x03" + bytes(0) + bytes(0) + bytes(0),
          "not finite"},
         {MeshFormat::Obj, "v 0 0 0\nv 1 0 0\nf 1 2 3\n", "line 3: vertex index 3 out of range"},
         {MeshFormat::Obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n", "vertex index 0"},
