@@ -101,22 +101,53 @@ char* putText(char* p, std::string_view s) {
     return p + s.size();
 }
 
-/// @p v as text: the shortest round trip (precision 17) or @p precision significant digits.
-char* putReal(char* p, double v, int precision) {
-    // 32 bytes hold any double in either form ("-2.2250738585072014e-308" is 24)
-    std::to_chars_result r =
-        precision >= 17 ? std::to_chars(p, p + 32, v)
-                        : std::to_chars(p, p + 32, v, std::chars_format::general, precision);
-    return r.ptr;
-}
+/// Doubles as text: the shortest round trip (precision 17) or @p precision significant
+/// digits, by std::to_chars. The shortest texts are remembered in 4096 slots chosen by a hash
+/// of the bits (the last value of each slot): the coordinates of a marching cubes mesh repeat,
+/// two of each vertex's three lying on grid planes, and an ASCII STL file repeats every
+/// vertex for each of its triangles; a remembered text costs a copy instead of about 550
+/// instructions of std::to_chars.
+class RealFormatter {
+  public:
+    explicit RealFormatter(int precision) : m_precision(precision) {
+        if (precision >= 17) m_slots.reset(new Slot[kSlots]);
+    }
 
-char* putReals(char* p, const Vec3& v, int precision) {
-    p = putReal(p, v.x(), precision);
-    *p++ = ' ';
-    p = putReal(p, v.y(), precision);
-    *p++ = ' ';
-    return putReal(p, v.z(), precision);
-}
+    char* put(char* p, double v) {
+        if (!m_slots) {
+            return std::to_chars(p, p + 32, v, std::chars_format::general, m_precision).ptr;
+        }
+        std::uint64_t bits;
+        std::memcpy(&bits, &v, sizeof bits);
+        Slot& slot = m_slots[(bits * 0x9E3779B97F4A7C15ull) >> (64 - kSlotBits)];
+        if (slot.bits != bits) {
+            // 32 bytes hold any double ("-2.2250738585072014e-308" is 24)
+            char* end = std::to_chars(slot.text, slot.text + sizeof slot.text, v).ptr;
+            slot.bits = bits;
+            slot.length = static_cast<std::uint8_t>(end - slot.text);
+        }
+        std::memcpy(p, slot.text, sizeof slot.text);  // all of it: one fixed-size copy
+        return p + slot.length;
+    }
+    char* put(char* p, const Vec3& v) {
+        p = put(p, v.x());
+        *p++ = ' ';
+        p = put(p, v.y());
+        *p++ = ' ';
+        return put(p, v.z());
+    }
+
+  private:
+    static constexpr int kSlotBits = 12;
+    static constexpr std::size_t kSlots = std::size_t(1) << kSlotBits;
+    struct Slot {
+        std::uint64_t bits = 0x7FF8DEADBEEF0000ull;  // a NaN: never a written value
+        std::uint8_t length = 0;
+        char text[32] = {};
+    };
+    int m_precision;
+    std::unique_ptr<Slot[]> m_slots;
+};
 
 char* putIndex(char* p, std::uint64_t v) { return std::to_chars(p, p + 24, v).ptr; }
 
@@ -214,9 +245,10 @@ void writeObj(const IndexedMesh& mesh, bool normals, std::size_t faces,
               const MeshWriteOptions& options, ByteSink& out) {
     const std::size_t n = mesh.points.size();
     out.put("# " + std::to_string(n) + " vertices, " + std::to_string(faces) + " faces\n");
+    RealFormatter real(options.precision);
     for (std::size_t i = 0; i < n; ++i) {
-        char* p = putReals(putText(out.room(kMaxLine), "v "), mesh.points[i], options.precision);
-        if (normals) p = putReals(putText(p, "\nvn "), mesh.normals[i], options.precision);
+        char* p = real.put(putText(out.room(kMaxLine), "v "), mesh.points[i]);
+        if (normals) p = real.put(putText(p, "\nvn "), mesh.normals[i]);
         *p++ = '\n';
         out.advance(p);
     }
@@ -225,8 +257,15 @@ void writeObj(const IndexedMesh& mesh, bool normals, std::size_t faces,
         char* p = putText(out.room(kMaxLine), "f");
         for (std::uint32_t v : t) {
             *p++ = ' ';
+            char* index = p;
             p = putIndex(p, std::uint64_t(v) + 1);
-            if (normals) p = putIndex(putText(p, "//"), std::uint64_t(v) + 1);
+            if (normals) {
+                // "a//a": the digits once, copied
+                std::size_t digits = std::size_t(p - index);
+                p = putText(p, "//");
+                std::memmove(p, index, digits);
+                p += digits;
+            }
         }
         *p++ = '\n';
         out.advance(p);
@@ -238,9 +277,10 @@ void writeOff(const IndexedMesh& mesh, bool normals, std::size_t faces,
     const std::size_t n = mesh.points.size();
     out.put(std::string(normals ? "NOFF\n" : "OFF\n") + std::to_string(n) + " " +
             std::to_string(faces) + " 0\n");
+    RealFormatter real(options.precision);
     for (std::size_t i = 0; i < n; ++i) {
-        char* p = putReals(out.room(kMaxLine), mesh.points[i], options.precision);
-        if (normals) p = putReals(putText(p, " "), mesh.normals[i], options.precision);
+        char* p = real.put(out.room(kMaxLine), mesh.points[i]);
+        if (normals) p = real.put(putText(p, " "), mesh.normals[i]);
         *p++ = '\n';
         out.advance(p);
     }
@@ -277,14 +317,15 @@ void writeStl(const IndexedMesh& mesh, std::size_t faces, const MeshWriteOptions
         return;
     }
     out.put("solid blobtree\n");
+    RealFormatter real(options.precision);
     for (const MeshTriangle& t : mesh.triangles) {
         if (!writable(t, n)) continue;
         char* p = putText(out.room(kMaxLine), "facet normal ");
-        p = putText(putReals(p, faceNormal(mesh, t), options.precision), "\nouter loop\n");
+        p = putText(real.put(p, faceNormal(mesh, t)), "\nouter loop\n");
         out.advance(p);
         for (std::uint32_t v : t) {
             p = putText(out.room(kMaxLine), "vertex ");
-            p = putText(putReals(p, mesh.points[v], options.precision), "\n");
+            p = putText(real.put(p, mesh.points[v]), "\n");
             out.advance(p);
         }
         out.advance(putText(out.room(kMaxLine), "endloop\nendfacet\n"));
