@@ -189,6 +189,21 @@ void checkMesh(const IndexedMesh& mesh, MeshFormat format, const MeshWriteOption
     }
 }
 
+/// "3 a b c" lines (0-based) of the writable triangles: the faces of ASCII PLY and OFF.
+void putCountedTriangles(const IndexedMesh& mesh, ByteSink& out) {
+    const std::size_t n = mesh.points.size();
+    for (const MeshTriangle& t : mesh.triangles) {
+        if (!writable(t, n)) continue;
+        char* p = putText(out.room(kMaxLine), "3");
+        for (std::uint32_t v : t) {
+            *p++ = ' ';
+            p = putIndex(p, v);
+        }
+        *p++ = '\n';
+        out.advance(p);
+    }
+}
+
 void writePly(const IndexedMesh& mesh, bool normals, std::size_t faces,
               const MeshWriteOptions& options, ByteSink& out) {
     const std::size_t n = mesh.points.size();
@@ -229,16 +244,7 @@ void writePly(const IndexedMesh& mesh, bool normals, std::size_t faces,
         *p++ = '\n';
         out.advance(p);
     }
-    for (const MeshTriangle& t : mesh.triangles) {
-        if (!writable(t, n)) continue;
-        char* p = putText(out.room(kMaxLine), "3");
-        for (std::uint32_t v : t) {
-            *p++ = ' ';
-            p = putIndex(p, v);
-        }
-        *p++ = '\n';
-        out.advance(p);
-    }
+    putCountedTriangles(mesh, out);
 }
 
 void writeObj(const IndexedMesh& mesh, bool normals, std::size_t faces,
@@ -284,16 +290,7 @@ void writeOff(const IndexedMesh& mesh, bool normals, std::size_t faces,
         *p++ = '\n';
         out.advance(p);
     }
-    for (const MeshTriangle& t : mesh.triangles) {
-        if (!writable(t, n)) continue;
-        char* p = putText(out.room(kMaxLine), "3");
-        for (std::uint32_t v : t) {
-            *p++ = ' ';
-            p = putIndex(p, v);
-        }
-        *p++ = '\n';
-        out.advance(p);
-    }
+    putCountedTriangles(mesh, out);
 }
 
 void writeStl(const IndexedMesh& mesh, std::size_t faces, const MeshWriteOptions& options,

@@ -14,6 +14,19 @@
 using namespace blobtree;
 using namespace blobtree::testing;
 
+namespace {
+
+/// The torus scene meshed at a quarter of its feature size.
+IndexedMesh torusMesh() {
+    Scene s = torusScene();
+    Program p = s.compile();
+    MarchingCubesOptions o;
+    o.grid.voxelSize = s.feature / 4;
+    return marchingCubes(p, o);
+}
+
+}  // namespace
+
 TEST_CASE("openmesh: meshes of the scenes are accepted face by face", "[openmesh]") {
     for (const Scene& s : {sphereScene(), torusScene(), boxScene(), drilledBoxScene()}) {
         Program p = s.compile();
@@ -52,11 +65,7 @@ TEST_CASE("openmesh: refused faces are counted and kept", "[openmesh]") {
 }
 
 TEST_CASE("openmesh: mesh files round trip", "[openmesh]") {
-    Scene s = torusScene();
-    Program p = s.compile();
-    MarchingCubesOptions o;
-    o.grid.voxelSize = s.feature / 4;
-    IndexedMesh mesh = marchingCubes(p, o);
+    IndexedMesh mesh = torusMesh();
     MeshTopology ref = analyzeMesh(mesh);
     for (const char* ext : {"obj", "ply", "stl", "off"}) {
         for (bool binary : {true, false}) {
@@ -133,11 +142,7 @@ std::vector<Vec3> roundToFloat(const std::vector<Vec3>& v) {
 }  // namespace
 
 TEST_CASE("openmesh: reads the core's mesh files to the same values", "[openmesh][files]") {
-    Scene s = torusScene();
-    Program p = s.compile();
-    MarchingCubesOptions o;
-    o.grid.voxelSize = s.feature / 4;
-    IndexedMesh mesh = marchingCubes(p, o);
+    IndexedMesh mesh = torusMesh();
     for (const char* ext : {"obj", "ply", "stl", "off"}) {
         for (bool binary : {true, false}) {
             INFO(ext << (binary ? " binary" : " text"));
