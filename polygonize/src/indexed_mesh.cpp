@@ -86,54 +86,14 @@ MeshTopology analyzeMesh(const IndexedMesh& mesh) {
     for (char u : used) topo.vertices += u ? 1 : 0;
     topo.unusedVertices = nPoints - topo.vertices;
 
-    // Edges: the directed half-edges bucketed by their smaller vertex (counting sort into
-    // compressed rows), then each row, a few entries long, ordered by the larger vertex. Every
-    // undirected edge is one run of equal larger vertices in its row.
-    struct HalfEdge {
-        std::uint32_t hi;
-        bool forward;  // stored as (lo, hi) in the triangle's order
-    };
-    std::vector<std::size_t> rowStart(nPoints + 1, 0);
-    for (std::uint32_t f : faces) {
-        const MeshTriangle& t = mesh.triangles[f];
-        for (int i = 0; i < 3; ++i) ++rowStart[std::min(t[i], t[(i + 1) % 3]) + 1];
-    }
-    for (std::size_t v = 0; v < nPoints; ++v) rowStart[v + 1] += rowStart[v];
-    std::vector<HalfEdge> halfEdges(rowStart[nPoints]);
-    {
-        std::vector<std::size_t> fill(rowStart.begin(), rowStart.end() - 1);
-        for (std::uint32_t f : faces) {
-            const MeshTriangle& t = mesh.triangles[f];
-            for (int i = 0; i < 3; ++i) {
-                std::uint32_t a = t[i], b = t[(i + 1) % 3];
-                halfEdges[fill[std::min(a, b)]++] = {std::max(a, b), a < b};
-            }
-        }
-    }
-    auto byHi = [](const HalfEdge& x, const HalfEdge& y) { return x.hi < y.hi; };
-    for (std::size_t v = 0; v < nPoints; ++v) {
-        HalfEdge* first = halfEdges.data() + rowStart[v];
-        HalfEdge* last = halfEdges.data() + rowStart[v + 1];
-        sortSmall(first, last, byHi);
-        for (HalfEdge* i = first; i != last;) {
-            HalfEdge* j = i;
-            while (j != last && j->hi == i->hi) ++j;
-            std::ptrdiff_t n = j - i;
-            ++topo.edges;
-            if (n == 1) ++topo.boundaryEdges;
-            if (n >= 3) ++topo.nonManifoldEdges;
-            if (n == 2 && i[0].forward == i[1].forward) ++topo.misorientedEdges;
-            i = j;
-        }
-    }
-    halfEdges = std::vector<HalfEdge>();
-
-    // Vertex fans: the wedges (a, b) of each vertex v in compressed rows by v, linked through
-    // shared neighbours by a union-find over the row
+    // The wedges (a, b) of each vertex v, one per triangle (v, a, b), in compressed rows by v
+    // (counting sort). Every half-edge of an edge (v, u) is in a triangle at v, so v's row
+    // holds all of them: u as the a of a wedge is the half-edge v -> u, as its b u -> v.
+    // Edges are counted at their smaller vertex.
     struct Wedge {
         std::uint32_t a, b;
     };
-    std::fill(rowStart.begin(), rowStart.end(), 0);
+    std::vector<std::size_t> rowStart(nPoints + 1, 0);
     for (std::uint32_t f : faces)
         for (std::uint32_t v : mesh.triangles[f]) ++rowStart[v + 1];
     for (std::size_t v = 0; v < nPoints; ++v) rowStart[v + 1] += rowStart[v];
@@ -145,27 +105,70 @@ MeshTopology analyzeMesh(const IndexedMesh& mesh) {
             for (int i = 0; i < 3; ++i) wedges[fill[t[i]]++] = {t[(i + 1) % 3], t[(i + 2) % 3]};
         }
     }
-    // (neighbour, wedge) pairs of one row
+    // (neighbour, 2 wedge + (0 for a, 1 for b)) pairs of one row
     struct Link {
-        std::uint32_t neighbour, wedge;
+        std::uint32_t neighbour, end;
     };
     std::vector<Link> links;
     auto byNeighbour = [](const Link& x, const Link& y) { return x.neighbour < y.neighbour; };
     DisjointSets sets(0);
+    constexpr std::uint32_t kFanMax = 32;
     for (std::size_t v = 0; v < nPoints; ++v) {
         const auto n = static_cast<std::uint32_t>(rowStart[v + 1] - rowStart[v]);
         if (n == 0) continue;
         const Wedge* row = wedges.data() + rowStart[v];
+        // A closed, consistently oriented fan: every b is the a of exactly one wedge, and
+        // walking from a wedge to the one whose a is its b visits all n and comes back. Its
+        // edges then have one half-edge each way, and the vertex is manifold.
+        if (n <= kFanMax) {
+            std::uint32_t next[kFanMax];
+            bool fan = true;
+            for (std::uint32_t k = 0; k < n && fan; ++k) {
+                std::uint32_t matches = 0;
+                for (std::uint32_t j = 0; j < n; ++j) {
+                    if (row[j].a == row[k].b) {
+                        next[k] = j;
+                        ++matches;
+                    }
+                }
+                fan = matches == 1;
+            }
+            if (fan) {
+                std::uint32_t k = 0, steps = 0;
+                do {
+                    k = next[k];
+                    ++steps;
+                } while (k != 0 && steps <= n);
+                fan = k == 0 && steps == n;
+            }
+            if (fan) {
+                for (std::uint32_t k = 0; k < n; ++k) topo.edges += row[k].a > v ? 1 : 0;
+                continue;
+            }
+        }
+        // Any other row: the links ordered by neighbour give the edges at v (runs of one
+        // neighbour) and, through a union-find over the wedges, the fans
         links.clear();
         for (std::uint32_t k = 0; k < n; ++k) {
-            links.push_back({row[k].a, k});
-            links.push_back({row[k].b, k});
+            links.push_back({row[k].a, 2 * k});
+            links.push_back({row[k].b, 2 * k + 1});
         }
         sortSmall(links.data(), links.data() + links.size(), byNeighbour);
         sets.reset(n);
-        for (std::size_t k = 1; k < links.size(); ++k)
-            if (links[k].neighbour == links[k - 1].neighbour)
-                sets.unite(links[k].wedge, links[k - 1].wedge);
+        for (std::size_t i = 0; i < links.size();) {
+            std::size_t j = i + 1;
+            for (; j < links.size() && links[j].neighbour == links[i].neighbour; ++j)
+                sets.unite(links[j].end / 2, links[i].end / 2);
+            if (links[i].neighbour > v) {
+                std::size_t count = j - i;
+                ++topo.edges;
+                if (count == 1) ++topo.boundaryEdges;
+                if (count >= 3) ++topo.nonManifoldEdges;
+                if (count == 2 && (links[i].end & 1) == (links[i + 1].end & 1))
+                    ++topo.misorientedEdges;
+            }
+            i = j;
+        }
         std::size_t groups = 0;
         for (std::uint32_t k = 0; k < n; ++k) groups += sets.find(k) == k ? 1 : 0;
         if (groups > 1) ++topo.nonManifoldVertices;
