@@ -11,36 +11,12 @@
 #include <filesystem>
 #include <fstream>
 
-#include "scenes.h"
+#include "mesh_files_support.h"
 
 using namespace blobtree;
 using namespace blobtree::testing;
 
 namespace {
-
-IndexedMesh torusMesh() {
-    Scene s = torusScene();
-    Program p = s.compile();
-    MarchingCubesOptions o;
-    o.grid.voxelSize = s.feature / 4;
-    return marchingCubes(p, o);
-}
-
-/// @p x rounded to float. Through a volatile: GCC 12's SLP vectorizer at -O3 drops the
-/// double -> float -> double round trip of an Eigen vector's coordinates written as
-/// Vec3(double(float(v.x())), ...).
-double toFloat(double x) {
-    volatile float f = static_cast<float>(x);
-    return f;
-}
-
-Vec3 toFloat(const Vec3& v) { return Vec3(toFloat(v.x()), toFloat(v.y()), toFloat(v.z())); }
-
-std::vector<Vec3> toFloat(const std::vector<Vec3>& v) {
-    std::vector<Vec3> out;
-    for (const Vec3& p : v) out.push_back(toFloat(p));
-    return out;
-}
 
 /// For an STL file: the corners of every triangle, in order (what the file stores).
 std::vector<Vec3> corners(const IndexedMesh& m) {

@@ -1,31 +1,17 @@
 // OpenMesh adapter: every add_face checked, boundary and non-manifold counts, OBJ/PLY/STL/OFF
 // written and read back.
 
-#include "scenes.h"
-
 #include <blobtree/polygonize/marching_cubes.h>
 #include <blobtree/polygonize/openmesh/mesh_io.h>
 #include <blobtree/polygonize/openmesh/trimesh.h>
 
 #include <catch2/catch.hpp>
-
 #include <filesystem>
+
+#include "mesh_files_support.h"
 
 using namespace blobtree;
 using namespace blobtree::testing;
-
-namespace {
-
-/// The torus scene meshed at a quarter of its feature size.
-IndexedMesh torusMesh() {
-    Scene s = torusScene();
-    Program p = s.compile();
-    MarchingCubesOptions o;
-    o.grid.voxelSize = s.feature / 4;
-    return marchingCubes(p, o);
-}
-
-}  // namespace
 
 TEST_CASE("openmesh: meshes of the scenes are accepted face by face", "[openmesh]") {
     for (const Scene& s : {sphereScene(), torusScene(), boxScene(), drilledBoxScene()}) {
@@ -42,7 +28,8 @@ TEST_CASE("openmesh: meshes of the scenes are accepted face by face", "[openmesh
         CHECK(r.clean());
         CHECK(tm.n_faces() == mesh.triangles.size());
         // Euler characteristic from OpenMesh's own counts
-        long long chi = (long long)tm.n_vertices() - (long long)tm.n_edges() + (long long)tm.n_faces();
+        long long chi =
+            (long long)tm.n_vertices() - (long long)tm.n_edges() + (long long)tm.n_faces();
         CHECK(chi == s.euler);
         IndexedMesh back = fromTriMesh(tm);
         CHECK(back.points == mesh.points);
@@ -91,8 +78,9 @@ TEST_CASE("openmesh: mesh files round trip", "[openmesh]") {
                 REQUIRE(back.points.size() == mesh.points.size());
                 Real worst = 0;
                 for (std::size_t i = 0; i < mesh.points.size(); ++i)
-                    worst = std::max(worst, (back.points[i] - mesh.points[i]).lpNorm<Eigen::Infinity>() /
-                                                mesh.points[i].lpNorm<Eigen::Infinity>());
+                    worst = std::max(worst,
+                                     (back.points[i] - mesh.points[i]).lpNorm<Eigen::Infinity>() /
+                                         mesh.points[i].lpNorm<Eigen::Infinity>());
                 CHECK(worst <= 0x1p-24);
                 CHECK(back.hasNormals());
                 CHECK(back.triangles == mesh.triangles);
@@ -124,23 +112,6 @@ TEST_CASE("openmesh: write and read errors", "[openmesh]") {
     CHECK(std::filesystem::file_size(path) == size);
 }
 
-namespace {
-
-/// @p x rounded to float (through a volatile: see test_mesh_files.cpp).
-Real roundToFloat(Real x) {
-    volatile float f = static_cast<float>(x);
-    return f;
-}
-
-std::vector<Vec3> roundToFloat(const std::vector<Vec3>& v) {
-    std::vector<Vec3> out;
-    for (const Vec3& p : v)
-        out.emplace_back(roundToFloat(p.x()), roundToFloat(p.y()), roundToFloat(p.z()));
-    return out;
-}
-
-}  // namespace
-
 TEST_CASE("openmesh: reads the core's mesh files to the same values", "[openmesh][files]") {
     IndexedMesh mesh = torusMesh();
     for (const char* ext : {"obj", "ply", "stl", "off"}) {
@@ -162,15 +133,15 @@ TEST_CASE("openmesh: reads the core's mesh files to the same values", "[openmesh
                 continue;
             }
             CHECK(back.triangles == mesh.triangles);
-            CHECK(back.points == roundToFloat(mesh.points));
+            CHECK(back.points == toFloat(mesh.points));
             REQUIRE(back.hasNormals());
-            CHECK(back.normals == roundToFloat(mesh.normals));
+            CHECK(back.normals == toFloat(mesh.normals));
             // and our reader reads OpenMesh's files as OpenMesh does
             std::string theirs = tempPath(std::string("openmesh.") + ext);
             writeMesh(mesh, theirs, wo);
             IndexedMesh ours = readMeshFile(theirs);
             CHECK(ours.triangles == mesh.triangles);
-            CHECK(roundToFloat(ours.points) == readMesh(theirs, nullptr, false).points);
+            CHECK(toFloat(ours.points) == readMesh(theirs, nullptr, false).points);
         }
     }
 }
