@@ -10,7 +10,10 @@ namespace {
 /// Union-find with path halving.
 struct DisjointSets {
     std::vector<std::uint32_t> parent;
-    explicit DisjointSets(std::size_t n) : parent(n) {
+    explicit DisjointSets(std::size_t n) { reset(n); }
+    /// @p n singletons, reusing the storage.
+    void reset(std::size_t n) {
+        parent.resize(n);
         std::iota(parent.begin(), parent.end(), std::uint32_t(0));
     }
     std::uint32_t find(std::uint32_t x) {
@@ -26,6 +29,22 @@ struct DisjointSets {
         if (a != b) parent[std::max(a, b)] = std::min(a, b);
     }
 };
+
+/// Sorts [first, last): insertion sort for the short runs of a mesh's vertex rows (a few
+/// entries), std::sort beyond 16.
+template <typename T, typename Less>
+void sortSmall(T* first, T* last, Less less) {
+    if (last - first > 16) {
+        std::sort(first, last, less);
+        return;
+    }
+    for (T* i = first + (first != last ? 1 : 0); i < last; ++i) {
+        T x = *i;
+        T* j = i;
+        for (; j != first && less(x, *(j - 1)); --j) *j = *(j - 1);
+        *j = x;
+    }
+}
 
 bool validTriangle(const MeshTriangle& t, std::size_t n) {
     return t[0] < n && t[1] < n && t[2] < n;
@@ -67,70 +86,94 @@ MeshTopology analyzeMesh(const IndexedMesh& mesh) {
     for (char u : used) topo.vertices += u ? 1 : 0;
     topo.unusedVertices = nPoints - topo.vertices;
 
-    // Edges: sort directed half-edges by their undirected key
-    struct HalfEdge {
-        std::uint64_t key;
-        bool forward;  // stored as (lo, hi) in the triangle's order
-    };
-    std::vector<HalfEdge> halfEdges;
-    halfEdges.reserve(3 * faces.size());
-    for (std::uint32_t f : faces) {
-        const MeshTriangle& t = mesh.triangles[f];
-        for (int i = 0; i < 3; ++i) {
-            std::uint32_t a = t[i], b = t[(i + 1) % 3];
-            std::uint32_t lo = std::min(a, b), hi = std::max(a, b);
-            halfEdges.push_back({(std::uint64_t(lo) << 32) | hi, a < b});
-        }
-    }
-    std::sort(halfEdges.begin(), halfEdges.end(),
-              [](const HalfEdge& x, const HalfEdge& y) { return x.key < y.key; });
-    for (std::size_t i = 0; i < halfEdges.size();) {
-        std::size_t j = i;
-        while (j < halfEdges.size() && halfEdges[j].key == halfEdges[i].key) ++j;
-        std::size_t n = j - i;
-        ++topo.edges;
-        if (n == 1) ++topo.boundaryEdges;
-        if (n >= 3) ++topo.nonManifoldEdges;
-        if (n == 2 && halfEdges[i].forward == halfEdges[i + 1].forward) ++topo.misorientedEdges;
-        i = j;
-    }
-
-    // Vertex fans: wedges (v; a, b) grouped by v, linked through shared neighbours
+    // The wedges (a, b) of each vertex v, one per triangle (v, a, b), in compressed rows by v
+    // (counting sort). Every half-edge of an edge (v, u) is in a triangle at v, so v's row
+    // holds all of them: u as the a of a wedge is the half-edge v -> u, as its b u -> v.
+    // Edges are counted at their smaller vertex.
     struct Wedge {
-        std::uint32_t v, a, b;
+        std::uint32_t a, b;
     };
-    std::vector<Wedge> wedges;
-    wedges.reserve(3 * faces.size());
-    for (std::uint32_t f : faces) {
-        const MeshTriangle& t = mesh.triangles[f];
-        for (int i = 0; i < 3; ++i) wedges.push_back({t[i], t[(i + 1) % 3], t[(i + 2) % 3]});
-    }
-    std::sort(wedges.begin(), wedges.end(),
-              [](const Wedge& x, const Wedge& y) { return x.v < y.v; });
-    std::vector<std::uint32_t> neighbours;
-    for (std::size_t i = 0; i < wedges.size();) {
-        std::size_t j = i;
-        while (j < wedges.size() && wedges[j].v == wedges[i].v) ++j;
-        std::size_t n = j - i;
-        // Union-find over the wedges of this vertex, keyed by neighbour vertex
-        DisjointSets sets(n);
-        neighbours.clear();
-        for (std::size_t k = 0; k < n; ++k) {
-            neighbours.push_back(wedges[i + k].a);
-            neighbours.push_back(wedges[i + k].b);
+    std::vector<std::size_t> rowStart(nPoints + 1, 0);
+    for (std::uint32_t f : faces)
+        for (std::uint32_t v : mesh.triangles[f]) ++rowStart[v + 1];
+    for (std::size_t v = 0; v < nPoints; ++v) rowStart[v + 1] += rowStart[v];
+    std::vector<Wedge> wedges(rowStart[nPoints]);
+    {
+        std::vector<std::size_t> fill(rowStart.begin(), rowStart.end() - 1);
+        for (std::uint32_t f : faces) {
+            const MeshTriangle& t = mesh.triangles[f];
+            for (int i = 0; i < 3; ++i) wedges[fill[t[i]]++] = {t[(i + 1) % 3], t[(i + 2) % 3]};
         }
-        std::vector<std::uint32_t> order(neighbours.size());
-        std::iota(order.begin(), order.end(), std::uint32_t(0));
-        std::sort(order.begin(), order.end(),
-                  [&](std::uint32_t x, std::uint32_t y) { return neighbours[x] < neighbours[y]; });
-        for (std::size_t k = 1; k < order.size(); ++k)
-            if (neighbours[order[k]] == neighbours[order[k - 1]])
-                sets.unite(order[k] / 2, order[k - 1] / 2);
+    }
+    // (neighbour, 2 wedge + (0 for a, 1 for b)) pairs of one row
+    struct Link {
+        std::uint32_t neighbour, end;
+    };
+    std::vector<Link> links;
+    auto byNeighbour = [](const Link& x, const Link& y) { return x.neighbour < y.neighbour; };
+    DisjointSets sets(0);
+    constexpr std::uint32_t kFanMax = 32;
+    for (std::size_t v = 0; v < nPoints; ++v) {
+        const auto n = static_cast<std::uint32_t>(rowStart[v + 1] - rowStart[v]);
+        if (n == 0) continue;
+        const Wedge* row = wedges.data() + rowStart[v];
+        // A closed, consistently oriented fan: every b is the a of exactly one wedge, and
+        // walking from a wedge to the one whose a is its b visits all n and comes back. Its
+        // edges then have one half-edge each way, and the vertex is manifold.
+        if (n <= kFanMax) {
+            std::uint32_t next[kFanMax];
+            bool fan = true;
+            for (std::uint32_t k = 0; k < n && fan; ++k) {
+                std::uint32_t matches = 0;
+                for (std::uint32_t j = 0; j < n; ++j) {
+                    if (row[j].a == row[k].b) {
+                        next[k] = j;
+                        ++matches;
+                    }
+                }
+                fan = matches == 1;
+            }
+            if (fan) {
+                std::uint32_t k = 0, steps = 0;
+                do {
+                    k = next[k];
+                    ++steps;
+                } while (k != 0 && steps <= n);
+                fan = k == 0 && steps == n;
+            }
+            if (fan) {
+                for (std::uint32_t k = 0; k < n; ++k) topo.edges += row[k].a > v ? 1 : 0;
+                continue;
+            }
+        }
+        // Any other row: the links ordered by neighbour give the edges at v (runs of one
+        // neighbour) and, through a union-find over the wedges, the fans
+        links.clear();
+        for (std::uint32_t k = 0; k < n; ++k) {
+            links.push_back({row[k].a, 2 * k});
+            links.push_back({row[k].b, 2 * k + 1});
+        }
+        sortSmall(links.data(), links.data() + links.size(), byNeighbour);
+        sets.reset(n);
+        for (std::size_t i = 0; i < links.size();) {
+            std::size_t j = i + 1;
+            for (; j < links.size() && links[j].neighbour == links[i].neighbour; ++j)
+                sets.unite(links[j].end / 2, links[i].end / 2);
+            if (links[i].neighbour > v) {
+                std::size_t count = j - i;
+                ++topo.edges;
+                if (count == 1) ++topo.boundaryEdges;
+                if (count >= 3) ++topo.nonManifoldEdges;
+                if (count == 2 && (links[i].end & 1) == (links[i + 1].end & 1))
+                    ++topo.misorientedEdges;
+            }
+            i = j;
+        }
         std::size_t groups = 0;
         for (std::uint32_t k = 0; k < n; ++k) groups += sets.find(k) == k ? 1 : 0;
         if (groups > 1) ++topo.nonManifoldVertices;
-        i = j;
     }
+    wedges = std::vector<Wedge>();
 
     // Connected components through shared vertices
     DisjointSets comps(nPoints);

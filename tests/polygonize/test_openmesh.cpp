@@ -1,15 +1,14 @@
 // OpenMesh adapter: every add_face checked, boundary and non-manifold counts, OBJ/PLY/STL/OFF
 // written and read back.
 
-#include "scenes.h"
-
 #include <blobtree/polygonize/marching_cubes.h>
 #include <blobtree/polygonize/openmesh/mesh_io.h>
 #include <blobtree/polygonize/openmesh/trimesh.h>
 
 #include <catch2/catch.hpp>
-
 #include <filesystem>
+
+#include "mesh_files_support.h"
 
 using namespace blobtree;
 using namespace blobtree::testing;
@@ -29,7 +28,8 @@ TEST_CASE("openmesh: meshes of the scenes are accepted face by face", "[openmesh
         CHECK(r.clean());
         CHECK(tm.n_faces() == mesh.triangles.size());
         // Euler characteristic from OpenMesh's own counts
-        long long chi = (long long)tm.n_vertices() - (long long)tm.n_edges() + (long long)tm.n_faces();
+        long long chi =
+            (long long)tm.n_vertices() - (long long)tm.n_edges() + (long long)tm.n_faces();
         CHECK(chi == s.euler);
         IndexedMesh back = fromTriMesh(tm);
         CHECK(back.points == mesh.points);
@@ -52,11 +52,7 @@ TEST_CASE("openmesh: refused faces are counted and kept", "[openmesh]") {
 }
 
 TEST_CASE("openmesh: mesh files round trip", "[openmesh]") {
-    Scene s = torusScene();
-    Program p = s.compile();
-    MarchingCubesOptions o;
-    o.grid.voxelSize = s.feature / 4;
-    IndexedMesh mesh = marchingCubes(p, o);
+    IndexedMesh mesh = torusMesh();
     MeshTopology ref = analyzeMesh(mesh);
     for (const char* ext : {"obj", "ply", "stl", "off"}) {
         for (bool binary : {true, false}) {
@@ -82,8 +78,9 @@ TEST_CASE("openmesh: mesh files round trip", "[openmesh]") {
                 REQUIRE(back.points.size() == mesh.points.size());
                 Real worst = 0;
                 for (std::size_t i = 0; i < mesh.points.size(); ++i)
-                    worst = std::max(worst, (back.points[i] - mesh.points[i]).lpNorm<Eigen::Infinity>() /
-                                                mesh.points[i].lpNorm<Eigen::Infinity>());
+                    worst = std::max(worst,
+                                     (back.points[i] - mesh.points[i]).lpNorm<Eigen::Infinity>() /
+                                         mesh.points[i].lpNorm<Eigen::Infinity>());
                 CHECK(worst <= 0x1p-24);
                 CHECK(back.hasNormals());
                 CHECK(back.triangles == mesh.triangles);
@@ -113,4 +110,38 @@ TEST_CASE("openmesh: write and read errors", "[openmesh]") {
     auto size = std::filesystem::file_size(path);
     CHECK_THROWS(writeMesh(m, path, MeshWriteOptions{true, true, 0}));
     CHECK(std::filesystem::file_size(path) == size);
+}
+
+TEST_CASE("openmesh: reads the core's mesh files to the same values", "[openmesh][files]") {
+    IndexedMesh mesh = torusMesh();
+    for (const char* ext : {"obj", "ply", "stl", "off"}) {
+        for (bool binary : {true, false}) {
+            INFO(ext << (binary ? " binary" : " text"));
+            std::string path = tempPath(std::string("core.") + ext);
+            MeshWriteOptions wo;
+            wo.binary = binary;
+            writeMeshFile(mesh, path, wo);
+            OpenMeshReport rr;
+            IndexedMesh back = readMesh(path, &rr, /*weld=*/std::string(ext) == "stl");
+            CHECK(rr.importerComplexFaces == 0);
+            CHECK(back.triangleCount() == mesh.triangleCount());
+            // OpenMesh 9.0's readers hold single precision points: the file's values rounded
+            // to float (text holds the doubles, PLY and binary STL floats)
+            if (std::string(ext) == "stl") {
+                CHECK(back.vertexCount() == mesh.vertexCount());
+                CHECK(analyzeMesh(back).closedManifold());
+                continue;
+            }
+            CHECK(back.triangles == mesh.triangles);
+            CHECK(back.points == toFloat(mesh.points));
+            REQUIRE(back.hasNormals());
+            CHECK(back.normals == toFloat(mesh.normals));
+            // and our reader reads OpenMesh's files as OpenMesh does
+            std::string theirs = tempPath(std::string("openmesh.") + ext);
+            writeMesh(mesh, theirs, wo);
+            IndexedMesh ours = readMeshFile(theirs);
+            CHECK(ours.triangles == mesh.triangles);
+            CHECK(toFloat(ours.points) == readMesh(theirs, nullptr, false).points);
+        }
+    }
 }
