@@ -4,23 +4,42 @@
 #include "eval_common.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace blobtree::detail {
 
 namespace {
 
-/// Sum over a run of point primitives with one kernel, for a chunk of frame points:
-/// the innermost loop of sampling, written so the compiler can vectorise it.
+/// The bounding box of a chunk of frame points.
+struct ChunkBox {
+    Real lo[3], hi[3];
+
+    /// Squared distance from @p c to the box. Rounding is monotone, so it is at most the
+    /// computed squared distance to any point of the chunk.
+    Real distanceSquared(const Vec3& c) const {
+        Real d2 = 0;
+        for (int a = 0; a < 3; ++a) {
+            Real d = c[a] < lo[a] ? lo[a] - c[a] : c[a] > hi[a] ? c[a] - hi[a] : Real(0);
+            d2 += d * d;
+        }
+        return d2;
+    }
+};
+
+/// Sum over a run of point primitives with one kernel, for a chunk of frame points in
+/// @p box: the innermost loop of sampling, written so the compiler can vectorise it.
 template <typename KernelFn>
 void accumulatePointRun(const PrimGroup& g, const PrimGroup::Run& run, const Real* __restrict qx,
                         const Real* __restrict qy, const Real* __restrict qz, std::size_t n,
-                        Real* __restrict acc, KernelFn K) {
+                        const ChunkBox& box, Real* __restrict acc, KernelFn K) {
     // Branch-free: u is clamped to the cut (keeping K finite) and the contribution masked, so
-    // that points outside the support add exactly 0.
+    // that points outside the support add exactly 0; members whose support misses the
+    // chunk's box add 0 at every point and are skipped.
     for (std::uint32_t m = run.begin; m < run.end; ++m) {
         const Vec3& c = g.table<PointSkeleton>()[g.skelIndex[m]].center;
         const Real cx = c.x(), cy = c.y(), cz = c.z();
         const Real invR2 = g.invR2[m], uCut = g.uCut[m], s = g.strength[m];
+        if (!(box.distanceSquared(c) * invR2 < uCut)) continue;
         for (std::size_t i = 0; i < n; ++i) {
             Real dx = qx[i] - cx, dy = qy[i] - cy, dz = qz[i] - cz;
             Real u = (dx * dx + dy * dy + dz * dz) * invR2;
@@ -36,25 +55,37 @@ void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t 
         return;
     }
     Real qx[kChunk], qy[kChunk], qz[kChunk];
+    ChunkBox box{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
+    bool nan = false;
     for (std::size_t i = 0; i < n; ++i) {
         Vec3 q = toFrame(t, g.frame, pts[i]);
         qx[i] = q.x();
         qy[i] = q.y();
         qz[i] = q.z();
         out[i] = 0;
+        for (int a = 0; a < 3; ++a) {
+            box.lo[a] = std::min(box.lo[a], q[a]);
+            box.hi[a] = std::max(box.hi[a], q[a]);
+            nan |= std::isnan(q[a]);
+        }
     }
+    if (nan)  // NaN at such points, as without the box
+        for (int a = 0; a < 3; ++a) {
+            box.lo[a] = -kInfinity;
+            box.hi[a] = kInfinity;
+        }
     for (const PrimGroup::Run& run : g.runs) {
         const Kernel& k = g.kernels[g.kernel[run.begin]];
         if (g.skel[run.begin] == SkeletonType::Point) {
             if (k.type == KernelType::Wyvill) {
-                accumulatePointRun(g, run, qx, qy, qz, n, out, [](Real u) {
+                accumulatePointRun(g, run, qx, qy, qz, n, box, out, [](Real u) {
                     return 1 + u * (Real(-22) / 9 + u * (Real(17) / 9 + u * (Real(-4) / 9)));
                 });
                 continue;
             }
             if (k.type == KernelType::Poly && k.exponent <= 4) {
                 int e = k.exponent;
-                accumulatePointRun(g, run, qx, qy, qz, n, out, [e](Real u) {
+                accumulatePointRun(g, run, qx, qy, qz, n, box, out, [e](Real u) {
                     Real w = 1 - u, r = w;
                     if (e >= 2) r *= w;
                     if (e >= 3) r *= w;
@@ -63,7 +94,7 @@ void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t 
                 });
                 continue;
             }
-            accumulatePointRun(g, run, qx, qy, qz, n, out, [&k](Real u) { return k.valueSq(u); });
+            accumulatePointRun(g, run, qx, qy, qz, n, box, out, [&k](Real u) { return k.valueSq(u); });
             continue;
         }
         // Other skeletons: distance per member and point
