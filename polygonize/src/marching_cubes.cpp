@@ -63,16 +63,27 @@ inline int edgeIndex(int x, int y, int z, int axis) {
     return 3 * SampledGrid::offset(x, y, z) + axis;
 }
 
+/// Set bits of @p w (SWAR count: the builtin is a library call without -mpopcnt).
+inline std::uint32_t popcount64(std::uint64_t w) {
+    w = w - ((w >> 1) & 0x5555555555555555u);
+    w = (w & 0x3333333333333333u) + ((w >> 2) & 0x3333333333333333u);
+    w = (w + (w >> 4)) & 0x0F0F0F0F0F0F0F0Fu;
+    return std::uint32_t((w * 0x0101010101010101u) >> 56);
+}
+
 struct BlockData {
     Coord coord;
     Program program;  ///< specialised to the block's cells
     std::array<double, kBlockVoxels> values;
+    /// Bit z of row x * 8 + y set iff grid point (x, y, z) of the block is inside (f > iso).
+    std::array<std::uint8_t, kBlockDim * kBlockDim> insideRows;
     int neighbour[8];  ///< slot dx | dy << 1 | dz << 2: block index or a code
-    // Vertices of owned edges
+    // Vertices of owned edges: edge e has a vertex iff its mask bit is set; its index is
+    // base + (the number of set bits below e)
     std::array<std::uint64_t, kMaskWords> mask{};
     std::array<std::uint32_t, kMaskWords> rankBase{};
-    std::vector<Vec3> vertexPoints, vertexNormals;
-    std::uint32_t base = 0;  ///< global index of the first vertex
+    std::uint32_t edgeCount = 0;  ///< vertices of owned edges
+    std::uint32_t base = 0;       ///< global index of the first vertex
     // Triangles (tagged indices) and centre vertices
     std::vector<MeshTriangle> triangles;
     std::vector<Vec3> centrePoints, centreNormals;
@@ -82,54 +93,92 @@ struct BlockData {
 
     bool hasEdge(int e) const { return (mask[std::size_t(e >> 6)] >> (e & 63)) & 1; }
     void setEdge(int e) { mask[std::size_t(e >> 6)] |= std::uint64_t(1) << (e & 63); }
-    /// Prefix counts of the mask words, once every edge is set.
+    /// Prefix counts of the mask words and edgeCount, once every edge is set.
     void rankEdges() {
         std::uint32_t r = 0;
         for (int w = 0; w < kMaskWords; ++w) {
             rankBase[std::size_t(w)] = r;
-            r += std::uint32_t(__builtin_popcountll(mask[std::size_t(w)]));
+            r += popcount64(mask[std::size_t(w)]);
         }
+        edgeCount = r;
     }
     std::uint32_t rank(int e) const {
         std::uint64_t below = mask[std::size_t(e >> 6)] & ((std::uint64_t(1) << (e & 63)) - 1);
-        return rankBase[std::size_t(e >> 6)] + std::uint32_t(__builtin_popcountll(below));
+        return rankBase[std::size_t(e >> 6)] + popcount64(below);
     }
 };
 
-/// The 9^3 grid points of a block's cells: values and states.
+/// The 9^3 grid points of a block's cells. Per row of nine points along z (row x * 9 + y), bit
+/// masks (bit z) of the points inside, sampled (kKnown) and outside the region (kMissing); and
+/// the values f (0 where not sampled), if gathered.
 struct Gathered {
     std::array<double, kGatherPoints> value;
-    std::array<std::uint8_t, kGatherPoints> state;
+    std::array<std::uint16_t, kGather * kGather> inside, known, missing;
 
+    std::uint8_t state(int x, int y, int z) const {
+        const int row = x * kGather + y;
+        return std::uint8_t(((inside[std::size_t(row)] >> z) & 1) * kInside |
+                            ((known[std::size_t(row)] >> z) & 1) * kKnown |
+                            ((missing[std::size_t(row)] >> z) & 1) * kMissing);
+    }
     /// The corners of cell (x, y, z) of the block, values as f - iso.
     void cellCorners(int x, int y, int z, Real iso, CellCorners& corners) const {
         for (int c = 0; c < 8; ++c) {
-            int gi = gatherIndex(x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1));
-            corners.state[c] = state[std::size_t(gi)];
-            corners.value[c] = value[std::size_t(gi)] - iso;
+            int cx = x + (c & 1), cy = y + ((c >> 1) & 1), cz = z + ((c >> 2) & 1);
+            corners.state[c] = state(cx, cy, cz);
+            corners.value[c] = value[std::size_t(gatherIndex(cx, cy, cz))] - iso;
         }
+    }
+    /// Bit z set iff cell (x, y, z) of the block has corners inside and outside and none
+    /// outside the region.
+    unsigned activeCells(int x, int y) const {
+        const std::size_t r = std::size_t(x * kGather + y);
+        const std::size_t rows[4] = {r, r + kGather, r + 1, r + kGather + 1};
+        unsigned all = 0x1FF, any = 0, miss = 0;
+        for (std::size_t q : rows) {
+            all &= inside[q];
+            any |= inside[q];
+            miss |= missing[q];
+        }
+        const unsigned none = ~any & 0x1FF;
+        const unsigned uniform = (all & (all >> 1)) | (none & (none >> 1));
+        return ~(uniform | miss | (miss >> 1)) & 0xFF;
     }
 };
 
-void gather(const std::vector<BlockData>& blocks, const BlockData& b, Real iso, Gathered& g) {
+/// Fills @p g for block @p b from the blocks' samples and neighbour codes: the state rows
+/// always, the values if @p withValues.
+void gather(const std::vector<BlockData>& blocks, const BlockData& b, bool withValues,
+            Gathered& g) {
     for (int x = 0; x < kGather; ++x)
-        for (int y = 0; y < kGather; ++y)
-            for (int z = 0; z < kGather; ++z) {
-                int slot = (x >> 3) | ((y >> 3) << 1) | ((z >> 3) << 2);
-                int n = b.neighbour[slot];
-                int gi = gatherIndex(x, y, z);
+        for (int y = 0; y < kGather; ++y) {
+            const int slotXY = (x >> 3) | ((y >> 3) << 1);
+            const int r = (x & 7) * kBlockDim + (y & 7);
+            double* dst = g.value.data() + gatherIndex(x, y, 0);
+            unsigned in = 0, known = 0, missing = 0;
+            // z = 0..7 from the block at dz = 0, z = 8 from the one at dz = 1
+            for (int dz = 0; dz < 2; ++dz) {
+                const int n = b.neighbour[slotXY | (dz << 2)];
+                const int z0 = dz * kBlockDim, count = dz ? 1 : kBlockDim;
+                const unsigned span = dz ? 0x100u : 0xFFu;
                 if (n >= 0) {
-                    double v = blocks[std::size_t(n)]
-                                   .values[std::size_t(SampledGrid::offset(x & 7, y & 7, z & 7))];
-                    g.value[std::size_t(gi)] = v;
-                    g.state[std::size_t(gi)] = std::uint8_t(kKnown | (v > iso ? kInside : 0));
+                    const BlockData& nb = blocks[std::size_t(n)];
+                    in |= (unsigned(nb.insideRows[std::size_t(r)]) << z0) & span;
+                    known |= span;
+                    if (withValues)
+                        std::copy_n(nb.values.data() + SampledGrid::offset(x & 7, y & 7, 0), count,
+                                    dst + z0);
                 } else {
-                    g.value[std::size_t(gi)] = 0;
-                    g.state[std::size_t(gi)] = n == kOutsideRegion   ? kMissing
-                                               : n == kSkippedInside ? kInside
-                                                                     : std::uint8_t(0);
+                    if (n == kOutsideRegion) missing |= span;
+                    if (n == kSkippedInside) in |= span;
+                    if (withValues) std::fill_n(dst + z0, count, 0.0);
                 }
             }
+            const std::size_t row = std::size_t(x * kGather + y);
+            g.inside[row] = std::uint16_t(in);
+            g.known[row] = std::uint16_t(known);
+            g.missing[row] = std::uint16_t(missing);
+        }
 }
 
 struct OrphanKey {
@@ -204,15 +253,17 @@ class BlockMesher {
           m_stats(stats),
           m_clock(clock),
           m_mesh(mesh),
-          m_fullEvaluators([&program] { return Evaluator(program); }) {}
+          m_fullEvaluators([&program] { return Evaluator(program); }),
+          m_blockEvaluators([&program] { return Evaluator(program); }) {}
 
     void run() {
         if (!selectBlocks()) return;
         sampleBlocks();
         classifyNeighbours();
         m_stats.sampleSeconds = m_clock.lap();
-        placeEdgeVertices();
+        maskEdges();
         numberEdgeVertices();
+        placeEdgeVertices();
         m_stats.vertexSeconds = m_clock.lap();
         emitTriangles();
         assemble();
@@ -252,16 +303,38 @@ class BlockMesher {
             AABB cells(m_xf.worldFromIndex(base),
                        m_xf.worldFromIndex(Coord(base + Coord::Constant(kBlockDim))));
             b.program = specialize(m_program, cells);
+            // In 4^3 sub-blocks of 64 points (one evaluator chunk each, so that the
+            // primitives whose support misses a sub-block are skipped for it)
             Vec3 points[kBlockVoxels];
-            for (int x = 0; x < kBlockDim; ++x)
-                for (int y = 0; y < kBlockDim; ++y)
-                    for (int z = 0; z < kBlockDim; ++z)
-                        points[SampledGrid::offset(x, y, z)] =
-                            m_xf.worldFromIndex(Coord(base + Coord(x, y, z)));
-            Evaluator e(b.program);
-            e.values(points, kBlockVoxels, b.values.data());
-            b.evaluations += e.evaluations();
+            int order[kBlockVoxels];
+            double values[kBlockVoxels];
+            int k = 0;
+            for (int sub = 0; sub < 8; ++sub)
+                for (int x = 4 * (sub & 1); x < 4 * (sub & 1) + 4; ++x)
+                    for (int y = 2 * (sub & 2); y < 2 * (sub & 2) + 4; ++y)
+                        for (int z = sub & 4; z < (sub & 4) + 4; ++z) {
+                            order[k] = SampledGrid::offset(x, y, z);
+                            points[k++] = m_xf.worldFromIndex(Coord(base + Coord(x, y, z)));
+                        }
+            Evaluator& e = blockEvaluator(b);
+            const std::size_t before = e.evaluations();
+            e.values(points, kBlockVoxels, values);
+            b.evaluations += e.evaluations() - before;
+            for (int i = 0; i < kBlockVoxels; ++i) b.values[std::size_t(order[i])] = values[i];
+            for (int r = 0; r < kBlockDim * kBlockDim; ++r) {
+                unsigned bits = 0;
+                for (int z = 0; z < kBlockDim; ++z)
+                    bits |= unsigned(b.values[std::size_t(r * kBlockDim + z)] > m_iso) << z;
+                b.insideRows[std::size_t(r)] = std::uint8_t(bits);
+            }
         });
+    }
+
+    /// This thread's evaluator, set to block @p b's program (the scratch is kept).
+    Evaluator& blockEvaluator(const BlockData& b) {
+        Evaluator& e = m_blockEvaluators.local();
+        e.setProgram(b.program);
+        return e;
     }
 
     /// Stage 2b: each block's neighbours: selected blocks, or the sign of a skipped block (one
@@ -292,46 +365,80 @@ class BlockMesher {
         m_stats.evaluations += e.evaluations();
     }
 
-    /// Stage 3a: the vertices of every block's owned edges with a sign change.
+    /// Stage 3a: every block's owned edges with a sign change (that do not leave the region):
+    /// the bit masks and their counts.
+    void maskEdges() {
+        forEachBlock("edges", [&](BlockData& b) {
+            Gathered& g = m_gathered.local();
+            gather(m_blocks, b, false, g);
+            b.mask.fill(0);
+            for (int x = 0; x < kBlockDim; ++x)
+                for (int y = 0; y < kBlockDim; ++y) {
+                    // Bit z of change[a]: edge (x, y, z) -> (x, y, z) + e_a
+                    const std::size_t row = std::size_t(x * kGather + y);
+                    const std::size_t up[3] = {row + kGather, row + 1, row};
+                    const int shift[3] = {0, 0, 1};
+                    const unsigned in = g.inside[row];
+                    for (int a = 0; a < 3; ++a) {
+                        unsigned change = (in ^ (unsigned(g.inside[up[a]]) >> shift[a])) &
+                                          ~(unsigned(g.missing[up[a]]) >> shift[a]) & 0xFFu;
+                        for (; change != 0; change &= change - 1)
+                            b.setEdge(edgeIndex(x, y, __builtin_ctz(change), a));
+                    }
+                }
+            b.rankEdges();
+        });
+    }
+
+    /// Stage 3b: global numbering of the edge vertices, block by block; the mesh's arrays for
+    /// them.
+    void numberEdgeVertices() {
+        m_totalEdge = 0;
+        for (BlockData& b : m_blocks) {
+            b.base = std::uint32_t(m_totalEdge);
+            m_totalEdge += b.edgeCount;
+            throwIfTooManyVertices(m_totalEdge);
+        }
+        m_mesh.points.resize(m_totalEdge);
+        m_mesh.normals.resize(m_totalEdge);
+        m_stats.edgeVertices = m_totalEdge;
+    }
+
+    /// Stage 3c: the vertices of every block's masked edges, into the mesh.
     void placeEdgeVertices() {
         forEachBlock("vertices", [&](BlockData& b) {
             Gathered& g = m_gathered.local();
-            gather(m_blocks, b, m_iso, g);
+            gather(m_blocks, b, true, g);
             placeBlockVertices(b, g, m_batches.local());
         });
     }
 
-    /// The owned edges of block @p b with a sign change, in edge order: their vertices on the
-    /// surface (all edges of the block in lock step, then finished one by one where needed),
-    /// their normals, and the block's edge mask.
+    /// The vertices of block @p b's masked edges, in edge order: on the surface (all edges of
+    /// the block in lock step, then finished one by one where needed), with their normals.
     void placeBlockVertices(BlockData& b, const Gathered& g, EdgeBatch& batch) {
-        Evaluator e(b.program);
+        Evaluator& e = blockEvaluator(b);
+        const std::size_t before = e.evaluations();
         const Coord base = kBlockDim * b.coord;
         batch.clear();
-        for (int x = 0; x < kBlockDim; ++x)
-            for (int y = 0; y < kBlockDim; ++y)
-                for (int z = 0; z < kBlockDim; ++z) {
-                    const int p = gatherIndex(x, y, z);
-                    const bool in0 = g.state[std::size_t(p)] & kInside;
-                    for (int a = 0; a < 3; ++a) {
-                        int qx = x + (a == 0), qy = y + (a == 1), qz = z + (a == 2);
-                        const int q = gatherIndex(qx, qy, qz);
-                        const std::uint8_t sq = g.state[std::size_t(q)];
-                        if (sq & kMissing) continue;
-                        if (bool(sq & kInside) == in0) continue;
-                        Vec3 x0 = m_xf.worldFromIndex(Coord(base + Coord(x, y, z)));
-                        Vec3 x1 = m_xf.worldFromIndex(Coord(base + Coord(qx, qy, qz)));
-                        Real g0 = g.value[std::size_t(p)] - m_iso;
-                        Real g1 = (sq & kKnown) ? g.value[std::size_t(q)] - m_iso : kUnknown;
-                        batch.add(x0, x1, g0, g1, in0);
-                        b.setEdge(edgeIndex(x, y, z, a));
-                    }
-                }
+        for (int w = 0; w < kMaskWords; ++w)
+            for (std::uint64_t m = b.mask[std::size_t(w)]; m != 0; m &= m - 1) {
+                const int ei = 64 * w + __builtin_ctzll(m);
+                const int a = ei % 3, o = ei / 3;
+                const int x = o >> 6, y = (o >> 3) & 7, z = o & 7;
+                const int qx = x + (a == 0), qy = y + (a == 1), qz = z + (a == 2);
+                const bool in0 = (g.inside[std::size_t(x * kGather + y)] >> z) & 1;
+                const bool known1 = (g.known[std::size_t(qx * kGather + qy)] >> qz) & 1;
+                Vec3 x0 = m_xf.worldFromIndex(Coord(base + Coord(x, y, z)));
+                Vec3 x1 = m_xf.worldFromIndex(Coord(base + Coord(qx, qy, qz)));
+                Real g0 = g.value[std::size_t(gatherIndex(x, y, z))] - m_iso;
+                Real g1 = known1 ? g.value[std::size_t(gatherIndex(qx, qy, qz))] - m_iso : kUnknown;
+                batch.add(x0, x1, g0, g1, in0);
+            }
         const Real tol = m_options.tolerance;
         batch.solve(e, m_iso, tol, m_options.maxIterations, b.iterations);
         const std::size_t nv = batch.size();
-        b.vertexPoints.resize(nv);
-        b.vertexNormals.resize(nv);
+        Vec3* points = m_mesh.points.data() + b.base;
+        Vec3* normals = m_mesh.normals.data() + b.base;
         for (std::size_t k = 0; k < nv; ++k) {
             // The gradient for the normal also checks convergence: where the field is not
             // smooth (CSG creases) the secant steps may stop short; Newton-bisection finishes
@@ -344,39 +451,17 @@ class BlockMesher {
                 ++b.polished;
             }
             if (m_options.centralNormals) grad = m_fullEvaluators.local().centralGradient(pos);
-            b.vertexPoints[k] = pos;
-            b.vertexNormals[k] = outwardNormal(grad);
+            points[k] = pos;
+            normals[k] = outwardNormal(grad);
         }
-        b.rankEdges();
-        b.evaluations += e.evaluations();
-    }
-
-    /// Stage 3b: global numbering of the edge vertices, block by block, into the mesh.
-    void numberEdgeVertices() {
-        m_totalEdge = 0;
-        for (BlockData& b : m_blocks) {
-            b.base = std::uint32_t(m_totalEdge);
-            m_totalEdge += b.vertexPoints.size();
-            throwIfTooManyVertices(m_totalEdge);
-        }
-        m_mesh.points.resize(m_totalEdge);
-        m_mesh.normals.resize(m_totalEdge);
-        tbb::parallel_for(std::size_t(0), m_blocks.size(), [&](std::size_t i) {
-            BlockData& b = m_blocks[i];
-            std::copy(b.vertexPoints.begin(), b.vertexPoints.end(), m_mesh.points.begin() + b.base);
-            std::copy(b.vertexNormals.begin(), b.vertexNormals.end(),
-                      m_mesh.normals.begin() + b.base);
-            std::vector<Vec3>().swap(b.vertexPoints);
-            std::vector<Vec3>().swap(b.vertexNormals);
-        });
-        m_stats.edgeVertices = m_totalEdge;
+        b.evaluations += e.evaluations() - before;
     }
 
     /// Stage 4: every block's cells to loops to triangles (tagged vertex indices).
     void emitTriangles() {
         forEachBlock("triangles", [&](BlockData& b) {
             Gathered& g = m_gathered.local();
-            gather(m_blocks, b, m_iso, g);
+            gather(m_blocks, b, true, g);
             emitBlockTriangles(b, g);
         });
     }
@@ -384,7 +469,7 @@ class BlockMesher {
     /// The vertex of the edge @p e of cell (x, y, z) of block @p b: the owner block's vertex,
     /// or an orphan on the full program. Tagged index; @p pos gets the point.
     std::uint32_t edgeVertex(const BlockData& b, int x, int y, int z, int e, Vec3& pos) {
-        const CubeTables& T = cubeTables();
+        const CubeTables& T = m_tables;
         int c0 = T.edgeCorner[e][0], a = T.edgeAxis[e];
         int px = x + (c0 & 1), py = y + ((c0 >> 1) & 1), pz = z + ((c0 >> 2) & 1);
         int slot = (px >> 3) | ((py >> 3) << 1) | ((pz >> 3) << 2);
@@ -419,15 +504,16 @@ class BlockMesher {
     void emitBlockTriangles(BlockData& b, const Gathered& g) {
         const Coord base = kBlockDim * b.coord;
         std::unique_ptr<Evaluator> local;  // for centre vertices, made on demand
-        std::vector<std::array<int, 3>> tris;
+        std::vector<std::array<int, 3>>& tris = m_loopTriangles.local();
+        // About two triangles per vertex
+        b.triangles.reserve(2 * std::size_t(b.edgeCount) + 16);
         for (int x = 0; x < kBlockDim; ++x)
             for (int y = 0; y < kBlockDim; ++y)
-                for (int z = 0; z < kBlockDim; ++z) {
-                    // Corner states; skip cells leaving the region
+                for (unsigned active = g.activeCells(x, y); active != 0; active &= active - 1) {
+                    // Cells with corners inside and outside, none outside the region
+                    const int z = __builtin_ctz(active);
                     CellCorners corners;
                     g.cellCorners(x, y, z, m_iso, corners);
-                    int cube = corners.insideMask();
-                    if (corners.missing() || cube == 0 || cube == 255) continue;
                     ++b.cells;
                     int next[12];
                     b.ambiguous += std::size_t(faceSegments(corners, next));
@@ -553,7 +639,10 @@ class BlockMesher {
     std::unordered_map<std::uint64_t, std::uint32_t> m_index;
     tbb::enumerable_thread_specific<Gathered> m_gathered;
     tbb::enumerable_thread_specific<EdgeBatch> m_batches;
-    tbb::enumerable_thread_specific<Evaluator> m_fullEvaluators;  ///< on the full program
+    tbb::enumerable_thread_specific<std::vector<std::array<int, 3>>> m_loopTriangles;
+    tbb::enumerable_thread_specific<Evaluator> m_fullEvaluators;   ///< on the full program
+    tbb::enumerable_thread_specific<Evaluator> m_blockEvaluators;  ///< set to a block's program
+    const CubeTables& m_tables = cubeTables();
     OrphanVertices m_orphans;
     std::size_t m_totalEdge = 0, m_totalCentre = 0;
 };
