@@ -73,6 +73,49 @@ TEST_CASE("compiled programs equal the tree on random trees", "[program]") {
     CHECK(gradientsChecked > checked * 0.99);
 }
 
+TEST_CASE("batched values and gradients equal the tree, gradients bit for bit the point path",
+          "[program][batch]") {
+    // Points spread over the trees and clustered in small boxes (whose chunks skip the
+    // primitives out of reach), on full and on specialised programs
+    int checked = 0;
+    for (std::uint64_t seed = 1; seed <= 300; ++seed) {
+        RandomTrees r(seed * 104729);
+        Tree t = r.tree(int(r.integer(1, 5)));
+        FieldParams fp;
+        fp.iso = r.uniform(0.2, 0.8);
+        Program full = compile(t, fp);
+        ReferenceEvaluator ref(t, fp);
+        AABB box = sampleBox(r);
+        Program programs[2] = {full, specialize(full, box)};
+        std::vector<Vec3> pts;
+        for (int i = 0; i < 70; ++i) pts.push_back(r.vec(2.5));
+        for (int i = 0; i < 70; ++i) pts.push_back(inBox(r, box));
+        for (int k = 0; k < 2; ++k) {
+            Evaluator e(programs[k]);
+            // The specialised program is exact inside its box only
+            const std::size_t first = k == 0 ? 0 : 70;
+            std::vector<Real> values(pts.size() - first), batchValues(values.size());
+            std::vector<Vec3> gradients(values.size());
+            e.valuesAndGradients(pts.data() + first, values.size(), values.data(),
+                                 gradients.data());
+            e.values(pts.data() + first, values.size(), batchValues.data());
+            for (std::size_t i = 0; i < values.size(); ++i) {
+                const Vec3& p = pts[first + i];
+                INFO("seed " << seed << " program " << k << " point " << p.transpose());
+                Vec3 gp, gr;
+                Real vp = e.valueAndGradient(p, gp);
+                Real vr = ref.valueAndGradient(p, gr);
+                CHECK(values[i] == vp);
+                CHECK((gradients[i].array() == gp.array()).all());
+                CHECK(close(values[i], vr, std::fabs(vr) + 1));
+                CHECK(close(batchValues[i], vr, std::fabs(vr) + 1));
+                ++checked;
+            }
+        }
+    }
+    CHECK(checked == 300 * 210);
+}
+
 TEST_CASE("specialised programs equal the full one inside their box", "[program][specialize]") {
     std::size_t before = 0, after = 0;
     for (std::uint64_t seed = 1; seed <= 400; ++seed) {

@@ -108,6 +108,115 @@ void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t 
     }
 }
 
+/// Sum over a run of point primitives with one kernel, with gradients, for a chunk of frame
+/// points in @p box. Term by term as evalPrims (same value, derivative and order of sums).
+template <typename KernelFn>
+void accumulatePointRunGradient(const PrimGroup& g, const PrimGroup::Run& run, const Real* qx,
+                                const Real* qy, const Real* qz, std::size_t n,
+                                const ChunkBox& box, Real* acc, Real* gx, Real* gy, Real* gz,
+                                KernelFn K) {
+    for (std::uint32_t m = run.begin; m < run.end; ++m) {
+        const Vec3& c = g.table<PointSkeleton>()[g.skelIndex[m]].center;
+        const Real cx = c.x(), cy = c.y(), cz = c.z();
+        const Real invR2 = g.invR2[m], uCut = g.uCut[m], s = g.strength[m];
+        if (!(box.distanceSquared(c) * invR2 < uCut)) continue;
+        for (std::size_t i = 0; i < n; ++i) {
+            Real dx = qx[i] - cx, dy = qy[i] - cy, dz = qz[i] - cz;
+            Real u = (dx * dx + dy * dy + dz * dz) * invR2;
+            if (!(u < uCut)) continue;
+            Real dK;
+            acc[i] += s * K(u, dK);
+            if (u > 0) {
+                Real f = s * dK * 2 * invR2;
+                gx[i] += f * dx;
+                gy[i] += f * dy;
+                gz[i] += f * dz;
+            }
+        }
+    }
+}
+
+/// batchPrims with gradients (@p gx, @p gy, @p gz: the gradient's components).
+void batchPrimsGradient(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t n,
+                        Real* out, Real* gx, Real* gy, Real* gz) {
+    if (!g.bvh.empty() || g.op != GroupOp::Sum) {
+        for (std::size_t i = 0; i < n; ++i) {
+            Vec3 gr;
+            out[i] = evalPrims(t, g, pts[i], &gr);
+            gx[i] = gr.x();
+            gy[i] = gr.y();
+            gz[i] = gr.z();
+        }
+        return;
+    }
+    Real qx[kChunk], qy[kChunk], qz[kChunk];
+    ChunkBox box{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
+    bool nan = false;
+    for (std::size_t i = 0; i < n; ++i) {
+        Vec3 q = toFrame(t, g.frame, pts[i]);
+        qx[i] = q.x();
+        qy[i] = q.y();
+        qz[i] = q.z();
+        out[i] = gx[i] = gy[i] = gz[i] = 0;
+        for (int a = 0; a < 3; ++a) {
+            box.lo[a] = std::min(box.lo[a], q[a]);
+            box.hi[a] = std::max(box.hi[a], q[a]);
+            nan |= std::isnan(q[a]);
+        }
+    }
+    if (nan)
+        for (int a = 0; a < 3; ++a) {
+            box.lo[a] = -kInfinity;
+            box.hi[a] = kInfinity;
+        }
+    for (const PrimGroup::Run& run : g.runs) {
+        const Kernel& k = g.kernels[g.kernel[run.begin]];
+        if (g.skel[run.begin] == SkeletonType::Point) {
+            if (k.type == KernelType::Poly && k.exponent >= 1 && k.exponent <= 4) {
+                // Kernel::valueDerivativeSq for u < uCut <= 1
+                const int e = k.exponent;
+                accumulatePointRunGradient(g, run, qx, qy, qz, n, box, out, gx, gy, gz,
+                                           [e](Real u, Real& dK) {
+                                               Real p = 1 - u, q = 1;
+                                               for (int j = 1; j < e; ++j) q *= p;
+                                               dK = -e * q;
+                                               return q * p;
+                                           });
+                continue;
+            }
+            accumulatePointRunGradient(
+                g, run, qx, qy, qz, n, box, out, gx, gy, gz,
+                [&k](Real u, Real& dK) { return k.valueDerivativeSq(u, dK); });
+            continue;
+        }
+        // Other skeletons: as evalPrims, member by member
+        for (std::uint32_t m = run.begin; m < run.end; ++m) {
+            for (std::size_t i = 0; i < n; ++i) {
+                Vec3 q(qx[i], qy[i], qz[i]), c;
+                Real u = g.distanceSquared(m, q, c) * g.invR2[m];
+                if (!(u < g.uCut[m])) continue;
+                Real dK;
+                out[i] += g.strength[m] * k.valueDerivativeSq(u, dK);
+                if (u > 0) {
+                    Vec3 gm = (g.strength[m] * dK * 2 * g.invR2[m]) * (q - c);
+                    gx[i] += gm.x();
+                    gy[i] += gm.y();
+                    gz[i] += gm.z();
+                }
+            }
+        }
+    }
+    if (g.frame != 0) {
+        const Mat3& M = t.frames[g.frame].gradientMap;
+        for (std::size_t i = 0; i < n; ++i) {
+            Vec3 gr = M * Vec3(gx[i], gy[i], gz[i]);
+            gx[i] = gr.x();
+            gy[i] = gr.y();
+            gz[i] = gr.z();
+        }
+    }
+}
+
 }  // namespace
 
 void batchTape(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out, EvalScratch& s) {
@@ -166,6 +275,109 @@ void batchTape(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out, 
         }
         const Real* r = L.bv.data() + std::size_t(t.result) * kChunk;
         std::copy(r, r + m, out + base);
+    }
+}
+
+void batchTapeGradients(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out,
+                        Vec3* grads, EvalScratch& s) {
+    const Tape& t = *d.tapes[0];
+    Level& L = s.level(0);
+    const std::size_t regs = std::size_t(t.registers);
+    if (L.bv.size() < regs * kChunk) L.bv.resize(regs * kChunk);
+    if (L.bg.size() < 3 * regs * kChunk) L.bg.resize(3 * regs * kChunk);
+    const Real twoIso = 2 * d.params.iso;
+    Real* V = L.bv.data();
+    Real* G = L.bg.data();
+    // Register r: values V + r kChunk, gradient component a: G + (3 r + a) kChunk
+    auto val = [&](std::uint32_t r) { return V + std::size_t(r) * kChunk; };
+    auto grad = [&](std::uint32_t r, int a) { return G + (3 * std::size_t(r) + std::size_t(a)) * kChunk; };
+    auto setPoint = [&](std::uint32_t r, std::size_t i, Real v, const Vec3& g) {
+        val(r)[i] = v;
+        for (int a = 0; a < 3; ++a) grad(r, a)[i] = g[a];
+    };
+    // Register out at point i takes register r's value and gradient (as evalTape's copy)
+    auto copyPoint = [&](std::uint32_t to, std::uint32_t r, std::size_t i) {
+        val(to)[i] = val(r)[i];
+        for (int a = 0; a < 3; ++a) grad(to, a)[i] = grad(r, a)[i];
+    };
+    for (std::size_t base = 0; base < n; base += kChunk) {
+        std::size_t m = std::min(kChunk, n - base);
+        const Vec3* p = pts + base;
+        for (const Clause& c : t.clauses) {
+            switch (c.op) {
+                case Op::Const:
+                    for (std::size_t i = 0; i < m; ++i) setPoint(c.out, i, t.constants[c.a], Vec3::Zero());
+                    break;
+                case Op::Prims:
+                    batchPrimsGradient(t, t.prims[c.a], p, m, val(c.out), grad(c.out, 0),
+                                       grad(c.out, 1), grad(c.out, 2));
+                    break;
+                case Op::Instances:
+                    for (std::size_t i = 0; i < m; ++i) {
+                        Vec3 g;
+                        Real v = evalInstGroup(d, t.instGroups[c.a], p[i], &g, s, 0);
+                        setPoint(c.out, i, v, g);
+                    }
+                    break;
+                case Op::Call:
+                    for (std::size_t i = 0; i < m; ++i) {
+                        Vec3 g;
+                        Real v = evalInstance(d, (*d.instances)[c.a], p[i], &g, s, 0);
+                        setPoint(c.out, i, v, g);
+                    }
+                    break;
+                case Op::Implicit: {
+                    const ImplicitLeaf& leaf = t.implicits[c.a];
+                    for (std::size_t i = 0; i < m; ++i) {
+                        Vec3 gf;
+                        Real v = d.params.iso -
+                                 leaf.shape.valueAndGradient(toFrame(t, leaf.frame, p[i]), gf);
+                        Vec3 g = leaf.frame == 0 ? Vec3(-gf)
+                                                 : Vec3(-(t.frames[leaf.frame].gradientMap * gf));
+                        setPoint(c.out, i, v, g);
+                    }
+                    break;
+                }
+                case Op::Add:
+                    for (std::size_t i = 0; i < m; ++i) val(c.out)[i] = val(c.a)[i] + val(c.b)[i];
+                    for (int a = 0; a < 3; ++a)
+                        for (std::size_t i = 0; i < m; ++i)
+                            grad(c.out, a)[i] = grad(c.a, a)[i] + grad(c.b, a)[i];
+                    break;
+                case Op::Max:
+                    for (std::size_t i = 0; i < m; ++i)
+                        copyPoint(c.out, val(c.b)[i] > val(c.a)[i] ? c.b : c.a, i);
+                    break;
+                case Op::Min:
+                    for (std::size_t i = 0; i < m; ++i)
+                        copyPoint(c.out, val(c.b)[i] < val(c.a)[i] ? c.b : c.a, i);
+                    break;
+                case Op::Diff:
+                    for (std::size_t i = 0; i < m; ++i) {
+                        Real b = twoIso - val(c.b)[i];
+                        if (b < val(c.a)[i]) {
+                            val(c.out)[i] = b;
+                            for (int a = 0; a < 3; ++a) grad(c.out, a)[i] = -grad(c.b, a)[i];
+                        } else {
+                            copyPoint(c.out, c.a, i);
+                        }
+                    }
+                    break;
+                case Op::Reflect:
+                    for (std::size_t i = 0; i < m; ++i) {
+                        val(c.out)[i] = twoIso - val(c.a)[i];
+                        for (int a = 0; a < 3; ++a) grad(c.out, a)[i] = -grad(c.a, a)[i];
+                    }
+                    break;
+                case Op::Copy:
+                    for (std::size_t i = 0; i < m; ++i) copyPoint(c.out, c.a, i);
+                    break;
+            }
+        }
+        for (std::size_t i = 0; i < m; ++i) {
+            out[base + i] = val(t.result)[i];
+            grads[base + i] = Vec3(grad(t.result, 0)[i], grad(t.result, 1)[i], grad(t.result, 2)[i]);
+        }
     }
 }
 

@@ -19,6 +19,7 @@ struct Level {
     std::vector<Interval> iv;
     std::vector<Real> lip;
     std::vector<Real> bv;  // batch values: registers x kChunk
+    std::vector<Real> bg;  // batch gradients: registers x 3 x kChunk
 };
 
 struct EvalScratch {
@@ -110,6 +111,9 @@ Real evalInstGroup(const ProgramData& d, const InstGroup& g, const Vec3& p, Vec3
 
 /// The root tape at @p n points, kChunk points per pass over the clauses.
 void batchTape(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out, EvalScratch& s);
+/// The same with gradients, as evalTape computes them (same values and gradients).
+void batchTapeGradients(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out,
+                        Vec3* grads, EvalScratch& s);
 
 // Interval and Lipschitz bounds (eval_interval.cpp).
 

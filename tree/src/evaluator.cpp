@@ -52,8 +52,7 @@ void Evaluator::values(const Vec3* points, std::size_t n, Real* out) {
 
 void Evaluator::valuesAndGradients(const Vec3* points, std::size_t n, Real* out, Vec3* grads) {
     m_evaluations += n;
-    for (std::size_t i = 0; i < n; ++i)
-        out[i] = detail::evalTape(m_program.data(), 0, points[i], &grads[i], *m_scratch, 0);
+    detail::batchTapeGradients(m_program.data(), points, n, out, grads, *m_scratch);
 }
 
 void Evaluator::valuesInBox(const AABB& box, const Vec3* points, std::size_t n, Real* out) {
