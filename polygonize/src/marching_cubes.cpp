@@ -439,13 +439,18 @@ class BlockMesher {
         const std::size_t nv = batch.size();
         Vec3* points = m_mesh.points.data() + b.base;
         Vec3* normals = m_mesh.normals.data() + b.base;
+        // Values and gradients at the points, in one batch (normals into the mesh for now)
+        std::vector<Real>& values = m_vertexValues.local();
+        values.resize(nv);
+        for (std::size_t k = 0; k < nv; ++k) points[k] = batch.point(k);
+        e.valuesAndGradients(points, nv, values.data(), normals);
         for (std::size_t k = 0; k < nv; ++k) {
             // The gradient for the normal also checks convergence: where the field is not
             // smooth (CSG creases) the secant steps may stop short; Newton-bisection finishes
             // those edges
-            Vec3 pos = batch.point(k);
-            Vec3 grad;
-            Real gv = e.valueAndGradient(pos, grad) - m_iso;
+            Vec3 pos = points[k];
+            Vec3 grad = normals[k];
+            Real gv = values[k] - m_iso;
             if (gv != 0 && !(batch.newtonStep(k, gv, grad) < tol)) {
                 pos = batch.polish(k, e, m_iso, tol, grad, b.iterations);
                 ++b.polished;
@@ -640,6 +645,7 @@ class BlockMesher {
     tbb::enumerable_thread_specific<Gathered> m_gathered;
     tbb::enumerable_thread_specific<EdgeBatch> m_batches;
     tbb::enumerable_thread_specific<std::vector<std::array<int, 3>>> m_loopTriangles;
+    tbb::enumerable_thread_specific<std::vector<Real>> m_vertexValues;
     tbb::enumerable_thread_specific<Evaluator> m_fullEvaluators;   ///< on the full program
     tbb::enumerable_thread_specific<Evaluator> m_blockEvaluators;  ///< set to a block's program
     const CubeTables& m_tables = cubeTables();
