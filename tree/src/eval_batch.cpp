@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 namespace blobtree::detail {
 
@@ -110,11 +111,14 @@ void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t 
 
 /// Sum over a run of point primitives with one kernel, with gradients, for a chunk of frame
 /// points in @p box. Term by term as evalPrims (same value, derivative and order of sums).
-template <typename KernelFn>
-void accumulatePointRunGradient(const PrimGroup& g, const PrimGroup::Run& run, const Real* qx,
-                                const Real* qy, const Real* qz, std::size_t n,
-                                const ChunkBox& box, Real* acc, Real* gx, Real* gy, Real* gz,
-                                KernelFn K) {
+/// With @p finiteAtCut (K and dK finite at the cut) the loop is branch-free: u is clamped to
+/// the cut and the strength masked, so that points outside the support add exactly 0.
+template <bool finiteAtCut, typename KernelFn>
+void accumulatePointRunGradient(const PrimGroup& g, const PrimGroup::Run& run,
+                                const Real* __restrict qx, const Real* __restrict qy,
+                                const Real* __restrict qz, std::size_t n, const ChunkBox& box,
+                                Real* __restrict acc, Real* __restrict gx, Real* __restrict gy,
+                                Real* __restrict gz, KernelFn K) {
     for (std::uint32_t m = run.begin; m < run.end; ++m) {
         const Vec3& c = g.table<PointSkeleton>()[g.skelIndex[m]].center;
         const Real cx = c.x(), cy = c.y(), cz = c.z();
@@ -123,14 +127,25 @@ void accumulatePointRunGradient(const PrimGroup& g, const PrimGroup::Run& run, c
         for (std::size_t i = 0; i < n; ++i) {
             Real dx = qx[i] - cx, dy = qy[i] - cy, dz = qz[i] - cz;
             Real u = (dx * dx + dy * dy + dz * dz) * invR2;
-            if (!(u < uCut)) continue;
-            Real dK;
-            acc[i] += s * K(u, dK);
-            if (u > 0) {
-                Real f = s * dK * 2 * invR2;
+            if constexpr (finiteAtCut) {
+                Real w = u < uCut ? s : Real(0);
+                Real wg = u > 0 ? w : Real(0);  // no gradient term at the centre
+                Real dK;
+                acc[i] += w * K(std::min(u, uCut), dK);
+                Real f = wg * dK * 2 * invR2;
                 gx[i] += f * dx;
                 gy[i] += f * dy;
                 gz[i] += f * dz;
+            } else {
+                if (!(u < uCut)) continue;
+                Real dK;
+                acc[i] += s * K(u, dK);
+                if (u > 0) {
+                    Real f = s * dK * 2 * invR2;
+                    gx[i] += f * dx;
+                    gy[i] += f * dy;
+                    gz[i] += f * dz;
+                }
             }
         }
     }
@@ -173,18 +188,26 @@ void batchPrimsGradient(const Tape& t, const PrimGroup& g, const Vec3* pts, std:
         const Kernel& k = g.kernels[g.kernel[run.begin]];
         if (g.skel[run.begin] == SkeletonType::Point) {
             if (k.type == KernelType::Poly && k.exponent >= 1 && k.exponent <= 4) {
-                // Kernel::valueDerivativeSq for u < uCut <= 1
-                const int e = k.exponent;
-                accumulatePointRunGradient(g, run, qx, qy, qz, n, box, out, gx, gy, gz,
-                                           [e](Real u, Real& dK) {
-                                               Real p = 1 - u, q = 1;
-                                               for (int j = 1; j < e; ++j) q *= p;
-                                               dK = -e * q;
-                                               return q * p;
-                                           });
+                // Kernel::valueDerivativeSq for u <= uCut = 1, the exponent a constant
+                auto poly = [&](auto exponent) {
+                    constexpr int e = decltype(exponent)::value;
+                    accumulatePointRunGradient<true>(g, run, qx, qy, qz, n, box, out, gx, gy, gz,
+                                                     [](Real u, Real& dK) {
+                                                         Real p = 1 - u, q = 1;
+                                                         for (int j = 1; j < e; ++j) q *= p;
+                                                         dK = -e * q;
+                                                         return q * p;
+                                                     });
+                };
+                switch (k.exponent) {
+                    case 1: poly(std::integral_constant<int, 1>()); break;
+                    case 2: poly(std::integral_constant<int, 2>()); break;
+                    case 3: poly(std::integral_constant<int, 3>()); break;
+                    default: poly(std::integral_constant<int, 4>()); break;
+                }
                 continue;
             }
-            accumulatePointRunGradient(
+            accumulatePointRunGradient<false>(
                 g, run, qx, qy, qz, n, box, out, gx, gy, gz,
                 [&k](Real u, Real& dK) { return k.valueDerivativeSq(u, dK); });
             continue;
