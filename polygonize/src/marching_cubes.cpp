@@ -472,7 +472,8 @@ class BlockMesher {
     }
 
     /// The vertex of the edge @p e of cell (x, y, z) of block @p b: the owner block's vertex,
-    /// or an orphan on the full program. Tagged index; @p pos gets the point.
+    /// or an orphan on the full program. Tagged index; @p pos gets an orphan's point (an edge
+    /// vertex's is m_mesh.points[index], read only where needed).
     std::uint32_t edgeVertex(const BlockData& b, int x, int y, int z, int e, Vec3& pos) {
         const CubeTables& T = m_tables;
         int c0 = T.edgeCorner[e][0], a = T.edgeAxis[e];
@@ -482,9 +483,7 @@ class BlockMesher {
         int ei = edgeIndex(px & 7, py & 7, pz & 7, a);
         if (owner >= 0 && m_blocks[std::size_t(owner)].hasEdge(ei)) {
             const BlockData& ob = m_blocks[std::size_t(owner)];
-            std::uint32_t v = ob.base + ob.rank(ei);
-            pos = m_mesh.points[v];
-            return v;
+            return ob.base + ob.rank(ei);
         }
         // Orphan edge: computed once, under the lock, on the full program
         const Coord base = kBlockDim * b.coord;
@@ -532,6 +531,10 @@ class BlockMesher {
                         Vec3 pos[12];
                         for (int k = 0; k < n; ++k)
                             id[k] = edgeVertex(b, x, y, z, loop.edge[k], pos[k]);
+                        // A triangle needs no positions
+                        if (n > 3)
+                            for (int k = 0; k < n; ++k)
+                                if ((id[k] & kTagMask) == 0) pos[k] = m_mesh.points[id[k]];
                         if (triangulateCellLoop(n, loop.edge, pos, tris)) {
                             for (const auto& t : tris)
                                 b.triangles.push_back({id[t[0]], id[t[1]], id[t[2]]});
