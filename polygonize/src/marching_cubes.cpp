@@ -129,6 +129,14 @@ struct Gathered {
             corners.value[c] = value[std::size_t(gatherIndex(cx, cy, cz))] - iso;
         }
     }
+    /// Bit c set iff corner c of cell (x, y, z) of the block is inside.
+    int insideMask(int x, int y, int z) const {
+        const std::size_t r = std::size_t(x * kGather + y);
+        const unsigned r00 = inside[r] >> z, r10 = inside[r + kGather] >> z,
+                       r01 = inside[r + 1] >> z, r11 = inside[r + kGather + 1] >> z;
+        return int((r00 & 1) | (r10 & 1) << 1 | (r01 & 1) << 2 | (r11 & 1) << 3 |
+                   (r00 & 2) << 3 | (r10 & 2) << 4 | (r01 & 2) << 5 | (r11 & 2) << 6);
+    }
     /// Bit z set iff cell (x, y, z) of the block has corners inside and outside and none
     /// outside the region.
     unsigned activeCells(int x, int y) const {
@@ -516,13 +524,20 @@ class BlockMesher {
                 for (unsigned active = g.activeCells(x, y); active != 0; active &= active - 1) {
                     // Cells with corners inside and outside, none outside the region
                     const int z = __builtin_ctz(active);
-                    CellCorners corners;
-                    g.cellCorners(x, y, z, m_iso, corners);
                     ++b.cells;
-                    int next[12];
-                    b.ambiguous += std::size_t(faceSegments(corners, next));
-                    CellLoop loops[4];
-                    int nLoops = cellLoops(next, loops);
+                    // The loops from the table, or (ambiguous faces) from the corner values
+                    const CubeCase& cc = m_cases[g.insideMask(x, y, z)];
+                    const CellLoop* loops = cc.loops;
+                    int nLoops = cc.nLoops;
+                    CellLoop own[4];
+                    if (cc.ambiguous) {
+                        CellCorners corners;
+                        g.cellCorners(x, y, z, m_iso, corners);
+                        int next[12];
+                        b.ambiguous += std::size_t(faceSegments(corners, next));
+                        nLoops = cellLoops(next, own);
+                        loops = own;
+                    }
                     // Loops, triangulated inside the cell
                     for (int l = 0; l < nLoops; ++l) {
                         const CellLoop& loop = loops[l];
@@ -652,6 +667,7 @@ class BlockMesher {
     tbb::enumerable_thread_specific<Evaluator> m_fullEvaluators;   ///< on the full program
     tbb::enumerable_thread_specific<Evaluator> m_blockEvaluators;  ///< set to a block's program
     const CubeTables& m_tables = cubeTables();
+    const CubeCase* const m_cases = cubeCases();
     OrphanVertices m_orphans;
     std::size_t m_totalEdge = 0, m_totalCentre = 0;
 };

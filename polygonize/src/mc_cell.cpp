@@ -104,6 +104,26 @@ int cellLoops(const int next[12], CellLoop loops[4]) {
     return count;
 }
 
+const CubeCase* cubeCases() {
+    static const std::array<CubeCase, 256> cases = [] {
+        std::array<CubeCase, 256> t;
+        for (int cube = 0; cube < 256; ++cube) {
+            CellCorners corners;
+            for (int c = 0; c < 8; ++c) {
+                const bool in = (cube >> c) & 1;
+                corners.state[c] = std::uint8_t(kKnown | (in ? kInside : 0));
+                corners.value[c] = in ? 1 : -1;
+            }
+            int next[12];
+            CubeCase& cc = t[std::size_t(cube)];
+            cc.ambiguous = faceSegments(corners, next) > 0;
+            if (!cc.ambiguous) cc.nLoops = cellLoops(next, cc.loops);
+        }
+        return t;
+    }();
+    return cases.data();
+}
+
 bool triangulateCellLoop(int n, const int* cubeEdge, const Vec3* pos,
                          std::vector<std::array<int, 3>>& out) {
     out.clear();

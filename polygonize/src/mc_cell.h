@@ -72,6 +72,17 @@ struct CellLoop {
 /// edges. @return the number of loops (at most 4).
 int cellLoops(const int next[12], CellLoop loops[4]);
 
+/// The loops of a cell by its inside mask (bit c set iff corner c is inside), for the masks
+/// without an ambiguous face: their face segments depend on the corners' signs only.
+struct CubeCase {
+    bool ambiguous = false;  ///< a face has four crossings: use faceSegments on the values
+    int nLoops = 0;
+    CellLoop loops[4];
+};
+
+/// The 256 cases, as faceSegments and cellLoops give them.
+const CubeCase* cubeCases();
+
 /// Triangles of a loop with vertices @p pos (in loop order) on the cube edges @p cubeEdge,
 /// written as loop positions: a triangle as is; a quadrilateral by its shorter allowed
 /// diagonal; longer loops (and quadrilaterals without an allowed diagonal) by the minimum total
