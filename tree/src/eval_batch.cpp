@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <type_traits>
 
 namespace blobtree::detail {
@@ -27,6 +28,44 @@ struct ChunkBox {
     }
 };
 
+/// The chunk's points @p pts in group @p g's frame (@p qx, @p qy, @p qz) and their bounding box;
+/// the whole space if a coordinate is NaN (the members then give NaN there, as without the box).
+ChunkBox toFrameChunk(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t n, Real* qx,
+                      Real* qy, Real* qz) {
+    ChunkBox box{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
+    bool nan = false;
+    for (std::size_t i = 0; i < n; ++i) {
+        Vec3 q = toFrame(t, g.frame, pts[i]);
+        qx[i] = q.x();
+        qy[i] = q.y();
+        qz[i] = q.z();
+        for (int a = 0; a < 3; ++a) {
+            box.lo[a] = std::min(box.lo[a], q[a]);
+            box.hi[a] = std::max(box.hi[a], q[a]);
+            nan |= std::isnan(q[a]);
+        }
+    }
+    if (nan)
+        for (int a = 0; a < 3; ++a) {
+            box.lo[a] = -kInfinity;
+            box.hi[a] = kInfinity;
+        }
+    return box;
+}
+
+/// Calls @p body(cx, cy, cz, invR2, uCut, strength) for the point members of @p run whose
+/// support reaches @p box (the others add exactly 0 at the chunk's points).
+template <typename Body>
+void forMembersInReach(const PrimGroup& g, const PrimGroup::Run& run, const ChunkBox& box,
+                       Body body) {
+    for (std::uint32_t m = run.begin; m < run.end; ++m) {
+        const Vec3& c = g.table<PointSkeleton>()[g.skelIndex[m]].center;
+        const Real invR2 = g.invR2[m], uCut = g.uCut[m];
+        if (!(box.distanceSquared(c) * invR2 < uCut)) continue;
+        body(c.x(), c.y(), c.z(), invR2, uCut, g.strength[m]);
+    }
+}
+
 /// Sum over a run of point primitives with one kernel, for a chunk of frame points in
 /// @p box: the innermost loop of sampling, written so the compiler can vectorise it.
 template <typename KernelFn>
@@ -34,20 +73,15 @@ void accumulatePointRun(const PrimGroup& g, const PrimGroup::Run& run, const Rea
                         const Real* __restrict qy, const Real* __restrict qz, std::size_t n,
                         const ChunkBox& box, Real* __restrict acc, KernelFn K) {
     // Branch-free: u is clamped to the cut (keeping K finite) and the contribution masked, so
-    // that points outside the support add exactly 0; members whose support misses the
-    // chunk's box add 0 at every point and are skipped.
-    for (std::uint32_t m = run.begin; m < run.end; ++m) {
-        const Vec3& c = g.table<PointSkeleton>()[g.skelIndex[m]].center;
-        const Real cx = c.x(), cy = c.y(), cz = c.z();
-        const Real invR2 = g.invR2[m], uCut = g.uCut[m], s = g.strength[m];
-        if (!(box.distanceSquared(c) * invR2 < uCut)) continue;
+    // that points outside the support add exactly 0.
+    forMembersInReach(g, run, box, [&](Real cx, Real cy, Real cz, Real invR2, Real uCut, Real s) {
         for (std::size_t i = 0; i < n; ++i) {
             Real dx = qx[i] - cx, dy = qy[i] - cy, dz = qz[i] - cz;
             Real u = (dx * dx + dy * dy + dz * dz) * invR2;
             Real w = u < uCut ? s : Real(0);
             acc[i] += w * K(std::min(u, uCut));
         }
-    }
+    });
 }
 
 void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t n, Real* out) {
@@ -56,25 +90,8 @@ void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t 
         return;
     }
     Real qx[kChunk], qy[kChunk], qz[kChunk];
-    ChunkBox box{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
-    bool nan = false;
-    for (std::size_t i = 0; i < n; ++i) {
-        Vec3 q = toFrame(t, g.frame, pts[i]);
-        qx[i] = q.x();
-        qy[i] = q.y();
-        qz[i] = q.z();
-        out[i] = 0;
-        for (int a = 0; a < 3; ++a) {
-            box.lo[a] = std::min(box.lo[a], q[a]);
-            box.hi[a] = std::max(box.hi[a], q[a]);
-            nan |= std::isnan(q[a]);
-        }
-    }
-    if (nan)  // NaN at such points, as without the box
-        for (int a = 0; a < 3; ++a) {
-            box.lo[a] = -kInfinity;
-            box.hi[a] = kInfinity;
-        }
+    const ChunkBox box = toFrameChunk(t, g, pts, n, qx, qy, qz);
+    std::fill(out, out + n, Real(0));
     for (const PrimGroup::Run& run : g.runs) {
         const Kernel& k = g.kernels[g.kernel[run.begin]];
         if (g.skel[run.begin] == SkeletonType::Point) {
@@ -119,11 +136,7 @@ void accumulatePointRunGradient(const PrimGroup& g, const PrimGroup::Run& run,
                                 const Real* __restrict qz, std::size_t n, const ChunkBox& box,
                                 Real* __restrict acc, Real* __restrict gx, Real* __restrict gy,
                                 Real* __restrict gz, KernelFn K) {
-    for (std::uint32_t m = run.begin; m < run.end; ++m) {
-        const Vec3& c = g.table<PointSkeleton>()[g.skelIndex[m]].center;
-        const Real cx = c.x(), cy = c.y(), cz = c.z();
-        const Real invR2 = g.invR2[m], uCut = g.uCut[m], s = g.strength[m];
-        if (!(box.distanceSquared(c) * invR2 < uCut)) continue;
+    forMembersInReach(g, run, box, [&](Real cx, Real cy, Real cz, Real invR2, Real uCut, Real s) {
         for (std::size_t i = 0; i < n; ++i) {
             Real dx = qx[i] - cx, dy = qy[i] - cy, dz = qz[i] - cz;
             Real u = (dx * dx + dy * dy + dz * dz) * invR2;
@@ -148,7 +161,7 @@ void accumulatePointRunGradient(const PrimGroup& g, const PrimGroup::Run& run,
                 }
             }
         }
-    }
+    });
 }
 
 /// batchPrims with gradients (@p gx, @p gy, @p gz: the gradient's components).
@@ -165,25 +178,8 @@ void batchPrimsGradient(const Tape& t, const PrimGroup& g, const Vec3* pts, std:
         return;
     }
     Real qx[kChunk], qy[kChunk], qz[kChunk];
-    ChunkBox box{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
-    bool nan = false;
-    for (std::size_t i = 0; i < n; ++i) {
-        Vec3 q = toFrame(t, g.frame, pts[i]);
-        qx[i] = q.x();
-        qy[i] = q.y();
-        qz[i] = q.z();
-        out[i] = gx[i] = gy[i] = gz[i] = 0;
-        for (int a = 0; a < 3; ++a) {
-            box.lo[a] = std::min(box.lo[a], q[a]);
-            box.hi[a] = std::max(box.hi[a], q[a]);
-            nan |= std::isnan(q[a]);
-        }
-    }
-    if (nan)
-        for (int a = 0; a < 3; ++a) {
-            box.lo[a] = -kInfinity;
-            box.hi[a] = kInfinity;
-        }
+    const ChunkBox box = toFrameChunk(t, g, pts, n, qx, qy, qz);
+    for (Real* o : {out, gx, gy, gz}) std::fill(o, o + n, Real(0));
     for (const PrimGroup::Run& run : g.runs) {
         const Kernel& k = g.kernels[g.kernel[run.begin]];
         if (g.skel[run.begin] == SkeletonType::Point) {
