@@ -4,15 +4,17 @@
 // deterministic):
 //   1. select: the blocks whose cells (index box [8c, 8c + 8]) may hold the surface;
 //   2. sample: the 8^3 grid points of each block, in double, on the program specialised to
-//      the block's cells; then each block's neighbours: selected blocks, or the sign of a
-//      skipped block, or outside the region;
-//   3. vertices: each block places the vertices of the grid edges it owns (lower end in the
-//      block) that have a sign change; a bit mask per block records which edges have one
-//      (mc_vertex.h does the root searches); the edge vertices are then numbered block by
-//      block;
-//   4. triangles: each cell builds its loops from face segments and triangulates them
-//      (mc_cell.h); an edge's vertex index is the owner block's base plus the rank of the edge
-//      in its mask;
+//      the block's cells (in 4^3 sub-blocks, one evaluator chunk each), and their signs as bit
+//      rows; then each block's neighbours: selected blocks, or the sign of a skipped block, or
+//      outside the region;
+//   3. vertices: a bit mask per block records which of the grid edges it owns (lower end in
+//      the block) have a sign change (bit operations on the rows of signs); the edge vertices
+//      are numbered block by block; then each block places its vertices on the surface
+//      (mc_vertex.h does the root searches; values and gradients at the vertices in one
+//      batch), straight into the mesh;
+//   4. triangles: each cell takes its loops from the table of sign cases, or, with an
+//      ambiguous face, builds them from face segments, and triangulates them (mc_cell.h); an
+//      edge's vertex index is the owner block's base plus the rank of the edge in its mask;
 //   5. assembly: centre vertices and orphan edge vertices are numbered after the edge
 //      vertices, and the triangles' tagged indices are resolved into the IndexedMesh.
 
@@ -134,8 +136,8 @@ struct Gathered {
         const std::size_t r = std::size_t(x * kGather + y);
         const unsigned r00 = inside[r] >> z, r10 = inside[r + kGather] >> z,
                        r01 = inside[r + 1] >> z, r11 = inside[r + kGather + 1] >> z;
-        return int((r00 & 1) | (r10 & 1) << 1 | (r01 & 1) << 2 | (r11 & 1) << 3 |
-                   (r00 & 2) << 3 | (r10 & 2) << 4 | (r01 & 2) << 5 | (r11 & 2) << 6);
+        return int((r00 & 1) | (r10 & 1) << 1 | (r01 & 1) << 2 | (r11 & 1) << 3 | (r00 & 2) << 3 |
+                   (r10 & 2) << 4 | (r01 & 2) << 5 | (r11 & 2) << 6);
     }
     /// Bit z set iff cell (x, y, z) of the block has corners inside and outside and none
     /// outside the region.
@@ -374,9 +376,10 @@ class BlockMesher {
     }
 
     /// Stage 3a: every block's owned edges with a sign change (that do not leave the region):
-    /// the bit masks and their counts.
+    /// the bit masks and their counts. Bit operations only: not a progress stage of its own.
     void maskEdges() {
-        forEachBlock("edges", [&](BlockData& b) {
+        tbb::parallel_for(std::size_t(0), m_blocks.size(), [&](std::size_t i) {
+            BlockData& b = m_blocks[i];
             Gathered& g = m_gathered.local();
             gather(m_blocks, b, false, g);
             b.mask.fill(0);

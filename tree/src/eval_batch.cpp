@@ -112,7 +112,8 @@ void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t 
                 });
                 continue;
             }
-            accumulatePointRun(g, run, qx, qy, qz, n, box, out, [&k](Real u) { return k.valueSq(u); });
+            accumulatePointRun(g, run, qx, qy, qz, n, box, out,
+                               [&k](Real u) { return k.valueSq(u); });
             continue;
         }
         // Other skeletons: distance per member and point
@@ -309,7 +310,9 @@ void batchTapeGradients(const ProgramData& d, const Vec3* pts, std::size_t n, Re
     Real* G = L.bg.data();
     // Register r: values V + r kChunk, gradient component a: G + (3 r + a) kChunk
     auto val = [&](std::uint32_t r) { return V + std::size_t(r) * kChunk; };
-    auto grad = [&](std::uint32_t r, int a) { return G + (3 * std::size_t(r) + std::size_t(a)) * kChunk; };
+    auto grad = [&](std::uint32_t r, int a) {
+        return G + (3 * std::size_t(r) + std::size_t(a)) * kChunk;
+    };
     auto setPoint = [&](std::uint32_t r, std::size_t i, Real v, const Vec3& g) {
         val(r)[i] = v;
         for (int a = 0; a < 3; ++a) grad(r, a)[i] = g[a];
@@ -325,7 +328,8 @@ void batchTapeGradients(const ProgramData& d, const Vec3* pts, std::size_t n, Re
         for (const Clause& c : t.clauses) {
             switch (c.op) {
                 case Op::Const:
-                    for (std::size_t i = 0; i < m; ++i) setPoint(c.out, i, t.constants[c.a], Vec3::Zero());
+                    for (std::size_t i = 0; i < m; ++i)
+                        setPoint(c.out, i, t.constants[c.a], Vec3::Zero());
                     break;
                 case Op::Prims:
                     batchPrimsGradient(t, t.prims[c.a], p, m, val(c.out), grad(c.out, 0),
@@ -395,7 +399,8 @@ void batchTapeGradients(const ProgramData& d, const Vec3* pts, std::size_t n, Re
         }
         for (std::size_t i = 0; i < m; ++i) {
             out[base + i] = val(t.result)[i];
-            grads[base + i] = Vec3(grad(t.result, 0)[i], grad(t.result, 1)[i], grad(t.result, 2)[i]);
+            grads[base + i] =
+                Vec3(grad(t.result, 0)[i], grad(t.result, 1)[i], grad(t.result, 2)[i]);
         }
     }
 }
