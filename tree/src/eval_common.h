@@ -97,6 +97,11 @@ struct IntervalFold {
 /// Tape @p tape at tape point p, and its gradient if @p grad is not null.
 Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* grad,
               EvalScratch& s, int depth);
+/// Tape @p tape's values at @p n <= kChunk tape points, each equal bit for bit to evalTape's
+/// there; a primitive group's BVH is walked once for the points' bounding box (for stencils of
+/// nearby points, such as central differences).
+void evalTapeAt(const ProgramData& d, std::uint32_t tape, const Vec3* pts, std::size_t n,
+                Real* out, EvalScratch& s, int depth);
 /// A primitive group at tape point p.
 Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad);
 /// An instance's sub-program at tape point p (its gradient mapped back to the tape).

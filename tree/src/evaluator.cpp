@@ -35,13 +35,19 @@ Real Evaluator::valueAndGradient(const Vec3& p, Vec3& gradient) {
 Vec3 Evaluator::centralGradient(const Vec3& p) {
     // h = cbrt(eps) * scale balances rounding (eps |f| / h) against truncation (h^2 f''' / 6).
     const Real h = std::cbrt(std::numeric_limits<Real>::epsilon()) * m_program.scale();
-    Vec3 g;
+    // The six points, evaluated together (one BVH walk per primitive group for all of them)
+    Vec3 pts[6];
     for (int i = 0; i < 3; ++i) {
-        Vec3 a = p, b = p;
-        a[i] += h;  // the step actually taken is (a_i - b_i), representable by construction
-        b[i] -= h;
-        g[i] = (value(a) - value(b)) / (a[i] - b[i]);
+        pts[2 * i] = p;
+        pts[2 * i + 1] = p;
+        pts[2 * i][i] += h;  // the step actually taken is (a_i - b_i), representable by construction
+        pts[2 * i + 1][i] -= h;
     }
+    Real f[6];
+    m_evaluations += 6;
+    detail::evalTapeAt(m_program.data(), 0, pts, 6, f, *m_scratch, 0);
+    Vec3 g;
+    for (int i = 0; i < 3; ++i) g[i] = (f[2 * i] - f[2 * i + 1]) / (pts[2 * i][i] - pts[2 * i + 1][i]);
     return g;
 }
 
