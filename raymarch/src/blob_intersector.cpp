@@ -19,6 +19,39 @@ inline bool crossesIn(Real fa, Real fb) {
     return fb == 0 ? fa != 0 : ((fa < 0) != (fb < 0) && fa != 0);
 }
 
+/// The ratios C(k, i) / C(n, i), i <= k <= n <= kMaxDegree, of the Bernstein coefficients in
+/// the power coefficients, each formed as the running product of (k - j) / (n - j), j < i.
+class BernsteinRatios {
+public:
+    BernsteinRatios() {
+        std::size_t at = 0;
+        for (int n = 0; n <= kMax; ++n) {
+            m_row[n][0] = at;
+            for (int k = 0; k <= n; ++k) {
+                m_row[n][k] = at;
+                Real r = 1;
+                for (int i = 0; i <= k; ++i) {
+                    m_r[at++] = r;
+                    if (i < k) r *= Real(k - i) / Real(n - i);
+                }
+            }
+        }
+    }
+    /// C(k, i) / C(n, i) for i = 0..k.
+    const Real* row(int n, int k) const { return m_r + m_row[n][k]; }
+
+private:
+    static constexpr int kMax = PolynomialSpan::kMaxDegree;
+    static constexpr std::size_t kSize = (kMax + 1) * (kMax + 2) * (kMax + 3) / 6;
+    Real m_r[kSize];
+    std::size_t m_row[kMax + 1][kMax + 1] = {};
+};
+
+const BernsteinRatios& bernsteinRatios() {
+    static const BernsteinRatios ratios;
+    return ratios;
+}
+
 /// True if the polynomial sum c[i] s^i keeps one strict sign, by more than @p slack, between
 /// 0 and L (either sign), proven from its Bernstein coefficients there (the polynomial is a
 /// convex combination of them), each widened by a bound on its own rounding. False when unsure.
@@ -28,33 +61,57 @@ bool keepsSign(const Real* c, int n, Real L, Real slack) {
     Real p = 1;
     for (int i = 0; i <= n; ++i, p *= L) a[i] = c[i] * p;
     const Real g = gamma(4 * n + 8);  // powers, ratios and the sum, each term
-    int sign = 0;
-    for (int k = 0; k <= n; ++k) {
-        // b_k = sum_{i <= k} C(k, i) / C(n, i) a_i, the ratio updated term by term
-        Real b = 0, mag = 0, r = 1;
+    const BernsteinRatios& ratios = bernsteinRatios();
+    // b_k = sum_{i <= k} C(k, i) / C(n, i) a_i and its terms' magnitude
+    auto coefficient = [&](int k, Real& mag) {
+        const Real* r = ratios.row(n, k);
+        Real b = 0;
+        mag = 0;
         for (int i = 0; i <= k; ++i) {
-            b += r * a[i];
-            mag += std::fabs(r * a[i]);
-            if (i < k) r *= Real(k - i) / Real(n - i);
+            b += r[i] * a[i];
+            mag += std::fabs(r[i] * a[i]);
         }
-        if (!std::isfinite(b) || !std::isfinite(mag)) return false;
+        return b;
+    };
+    // The strict sign of b_k beyond its rounding and the slack, 0 if unsure
+    auto signOf = [&](int k) {
+        Real mag;
+        Real b = coefficient(k, mag);
+        if (!std::isfinite(b) || !std::isfinite(mag)) return 0;
         Real err = g * mag + slack;
-        int sk = b > err ? 1 : b < -err ? -1 : 0;
-        if (sk == 0 || (sign != 0 && sk != sign)) return false;
-        sign = sk;
-    }
+        return b > err ? 1 : b < -err ? -1 : 0;
+    };
+    // The ends first (b_0 = a_0 and b_n are the values there): a sign change there is the
+    // common way to fail
+    const int sign = signOf(0);
+    if (sign == 0 || signOf(n) != sign) return false;
+    // Every |b_k - a_0| is at most M = sum_{i >= 1} |a_i| (the ratios are at most 1), and its
+    // magnitude at most |a_0| + M: when |a_0| - M exceeds twice the widening that implies, all
+    // keep a_0's sign beyond theirs (the margin covers the rounding of M and of this test)
+    Real M = 0;
+    for (int i = 1; i <= n; ++i) M += std::fabs(a[i]);
+    if (std::isfinite(M) && std::fabs(a[0]) - M > 2 * (g * (std::fabs(a[0]) + M) + slack))
+        return true;
+    for (int k = 1; k < n; ++k)
+        if (signOf(k) != sign) return false;
     return true;
 }
 
 }  // namespace
 
-int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool firstOnly) {
+namespace {
+
+/// polynomialRootsIn; with @p bracket, stops at the first root without refining it, its
+/// monotone bracket (lo, hi] written to bracket[0], bracket[1] (a linear polynomial's root as
+/// both) and to roots[0] the bracket's upper end.
+int rootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool firstOnly, Real* bracket) {
     while (n > 0 && c[n] == 0) --n;
     if (n <= 0 || !(a <= b)) return 0;
     if (n == 1) {
         Real r = -c[0] / c[1];
         if (r > a && r <= b) {
             roots[0] = r;
+            if (bracket) bracket[0] = bracket[1] = r;
             return 1;
         }
         return 0;
@@ -63,7 +120,7 @@ int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool fi
     Real dc[PolynomialSpan::kMaxDegree];
     for (int i = 0; i < n; ++i) dc[i] = (i + 1) * c[i + 1];
     Real crit[PolynomialSpan::kMaxDegree + 2];
-    int nc = polynomialRootsIn(dc, n - 1, a, b, crit + 1, false);
+    int nc = rootsIn(dc, n - 1, a, b, crit + 1, false, nullptr);
     crit[0] = a;
     crit[nc + 1] = b;
     int count = 0;
@@ -74,6 +131,11 @@ int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool fi
         if (!(x1 > x0)) continue;
         Real f1 = evaluatePolynomial(c, n, x1);
         if (crossesIn(f0, f1)) {
+            if (bracket) {
+                bracket[0] = x0;
+                bracket[1] = roots[0] = x1;
+                return 1;
+            }
             // p is monotone on [x0, x1]: its root there, to the resolution of doubles
             roots[count++] = refineRoot(x0, x1, f0, f1, p, 0);
             if (firstOnly) return count;
@@ -82,6 +144,12 @@ int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool fi
         f0 = f1;
     }
     return count;
+}
+
+}  // namespace
+
+int polynomialRootsIn(const Real* c, int n, Real a, Real b, Real* roots, bool firstOnly) {
+    return rootsIn(c, n, a, b, roots, firstOnly, nullptr);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -214,8 +282,37 @@ bool BlobIntersector::traceExact(const Ray& ray, Real t0, Real t1, Mode mode,
         // The span's polynomial in s = t - tc on [t0 - tc, t1 - tc]; both halves keep the
         // sign of c[0] if they keep one
         const Real sLo = span.t0 - span.tc, sHi = span.t1 - span.tc, fieldError = span.errorBound();
-        if (keepsSign(span.c, span.degree, sLo, fieldError) && keepsSign(span.c, span.degree, sHi, fieldError))
+        // The polynomial at the ends and the centre (c[0]): unless all three have one strict
+        // sign, the halves cannot both keep one (the rounding of a value is below fieldError,
+        // which keepsSign's margin exceeds)
+        const Real fLo = evaluatePolynomial(span.c, span.degree, sLo),
+                   fHi = evaluatePolynomial(span.c, span.degree, sHi), fc = span.c[0];
+        const bool sameSign = (fLo > 0 && fc > 0 && fHi > 0) || (fLo < 0 && fc < 0 && fHi < 0);
+        if (sameSign && keepsSign(span.c, span.degree, sLo, fieldError) &&
+            keepsSign(span.c, span.degree, sHi, fieldError))
             continue;
+        if (mode == Mode::Any) {
+            // The field changes sign strictly inside the span if the ends' values do so beyond
+            // their rounding: a crossing, wherever it lies
+            const Real tm = 0.5 * (span.t0 + span.t1);
+            if (((fLo < -fieldError && fHi > fieldError) ||
+                 (fLo > fieldError && fHi < -fieldError)) &&
+                tm > span.t0 && tm < span.t1) {
+                hit->t = tm;
+                hit->entering = fHi > fLo;
+                return true;
+            }
+            // Else the first root's monotone bracket: inside (t0, t1) it holds the crossing
+            // that refining would find
+            Real bracket[2];
+            if (rootsIn(span.c, span.degree, sLo, sHi, roots, true, bracket) == 0) continue;
+            const Real lo = span.tc + bracket[0], hi = span.tc + bracket[1];
+            if (lo > t0 && hi < t1 && lo <= hi) {
+                hit->t = 0.5 * (lo + hi);
+                hit->entering = fHi > fLo;
+                return true;
+            }
+        }
         int n = polynomialRootsIn(span.c, span.degree, sLo, sHi, roots, mode != Mode::All);
         for (int i = 0; i < n; ++i) {
             BlobHit h;
@@ -289,6 +386,16 @@ bool BlobIntersector::bisect(Evaluator& eval, const Ray& ray, Real t0, Real f0, 
         ++m_stats.bounds;
         Interval I = eval.bound(box);
         if (I.lo > iso || I.hi < iso) continue;  // no surface in this segment
+        // Any crossing will do: a strict sign change of f at the ends proves one inside (the bound
+        // not excluding it), where bisecting would find it
+        if (mode == Mode::Any && ((s.fa < 0 && s.fb > 0) || (s.fa > 0 && s.fb < 0))) {
+            const Real mid = 0.5 * (s.a + s.b);
+            if (mid > s.a && mid < s.b) {
+                hit->t = mid;
+                hit->entering = s.fb > s.fa;
+                return true;
+            }
+        }
         if (len <= featureMin || s.b - s.a <= 4 * kMachineEpsilon * std::fabs(s.b)) {
             if (!crossesIn(s.fa, s.fb)) continue;  // a graze, or a feature below the resolution
             BlobHit h;
