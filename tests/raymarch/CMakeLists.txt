@@ -14,6 +14,7 @@ blobtree_add_test(raymarch
         test_blob_features.cpp
         test_exact_allow_list.cpp
         test_csg_exact.cpp
+        test_any_hit.cpp
         test_png.cpp
     DEPS blobtree::raymarch)
 # __float128 references use sqrtq and friends
