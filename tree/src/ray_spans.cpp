@@ -28,7 +28,19 @@ bool isPiecewisePolynomial(const Program& program, SkeletonSet exact) {
     return degree <= PolynomialSpan::kMaxDegree;
 }
 
-RaySpans::RaySpans(const Program& program) : m_program(program) {}
+RaySpans::RaySpans(const Program& program) : m_program(program) {
+    // Each group's kernels as polynomials in u, looked up per span member in next()
+    const detail::ProgramData& d = program.data();
+    if (d.tapes.empty()) return;
+    for (const detail::PrimGroup& g : d.tapes[0]->prims) {
+        m_kernelBase.push_back(std::uint32_t(m_kernelPolys.size()));
+        for (const Kernel& k : g.kernels) {
+            KernelPolynomial kp;
+            kp.n = k.polynomialCoefficients(kp.c);
+            m_kernelPolys.push_back(kp);
+        }
+    }
+}
 
 namespace {
 
@@ -675,9 +687,10 @@ bool RaySpans::next(PolynomialSpan& span) {
         for (std::uint32_t ei : m_active) {
             const Entry& en = m_entries[ei];
             const detail::PrimGroup& g = tape.prims[en.group];
-            const Kernel& k = g.kernels[g.kernel[en.member]];
-            Real kc[17];
-            int nk = k.polynomialCoefficients(kc);
+            const KernelPolynomial& kp =
+                m_kernelPolys[m_kernelBase[en.group] + g.kernel[en.member]];
+            const Real* kc = kp.c;
+            const int nk = kp.n;
             if (nk <= 0) continue;  // not reached: isPiecewisePolynomial checked the kernels
             // u(s) = A s^2 + B s + C with w = w0 + tc d, over R^2
             Vec3 w = en.w0 + span.tc * en.d;
@@ -689,16 +702,17 @@ bool RaySpans::next(PolynomialSpan& span) {
             int deg = 0;
             p[0] = kc[nk - 1];
             for (int i = nk - 2; i >= 0; --i) {
-                // p <- p * (C + B s + A s^2) + kc[i]
-                Real q[PolynomialSpan::kMaxDegree + 1];
-                std::fill(q, q + deg + 3, Real(0));
-                for (int j = 0; j <= deg; ++j) {
-                    q[j] += p[j] * C;
-                    q[j + 1] += p[j] * B;
-                    q[j + 2] += p[j] * A;
+                // p <- p * (C + B s + A s^2) + kc[i] in place, from the top coefficient down
+                // (each new one reads only old ones at or below its index), each summed from 0
+                // in the order of the terms' degree in s: A p[j - 2], B p[j - 1], C p[j]
+                for (int j = deg + 2; j >= 0; --j) {
+                    Real v = 0;
+                    if (j >= 2 && j - 2 <= deg) v += p[j - 2] * A;
+                    if (j >= 1 && j - 1 <= deg) v += p[j - 1] * B;
+                    if (j <= deg) v += p[j] * C;
+                    p[j] = v;
                 }
                 deg += 2;
-                std::copy(q, q + deg + 1, p);
                 p[0] += kc[i];
             }
             Real s = g.strength[en.member];

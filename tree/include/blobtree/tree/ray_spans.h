@@ -125,7 +125,15 @@ private:
     void open();  ///< opens the nearest queued node
     Real pendingEntry() const;
 
+    /// A kernel as sum c[i] u^i, i < n (Kernel::polynomialCoefficients).
+    struct KernelPolynomial {
+        int n = 0;
+        Real c[17] = {};
+    };
+
     Program m_program;
+    std::vector<KernelPolynomial> m_kernelPolys;  ///< every group's kernels, group by group
+    std::vector<std::uint32_t> m_kernelBase;      ///< each group's first in m_kernelPolys
     Real m_tMin = 0, m_tMax = 0;
     std::vector<GroupRay> m_rays;         ///< the ray in each group's frame
     std::vector<Entry> m_entries;         ///< every piece found so far
