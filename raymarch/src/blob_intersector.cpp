@@ -484,12 +484,15 @@ void BlobIntersector::refine(Evaluator& eval, const Ray& ray, Real lo, Real flo,
 
 void BlobIntersector::finish(const Ray& ray, BlobHit& hit) {
     Vec3 g;
-    ++m_stats.evaluations;
-    Real f = m_eval.valueAndGradient(hit.p, g) - m_program.params().iso;
-    if (!m_options.analyticNormals) {
-        g = m_eval.centralGradient(hit.p);
-        m_stats.evaluations += 6;
+    Real f;
+    if (m_options.analyticNormals) {
+        ++m_stats.evaluations;
+        f = m_eval.valueAndGradient(hit.p, g);
+    } else {
+        g = m_eval.centralGradient(hit.p, &f);  // f(p) with the six points
+        m_stats.evaluations += 7;
     }
+    f -= m_program.params().iso;
     Real gn = g.norm();
     hit.n = gn > 0 ? Vec3(-g / gn) : Vec3(-ray.d.normalized());
     // Distance to the surface: first-order |f| / |grad f|, plus the rounding of p itself

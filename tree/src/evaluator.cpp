@@ -32,20 +32,23 @@ Real Evaluator::valueAndGradient(const Vec3& p, Vec3& gradient) {
     return detail::evalTape(m_program.data(), 0, p, &gradient, *m_scratch, 0);
 }
 
-Vec3 Evaluator::centralGradient(const Vec3& p) {
+Vec3 Evaluator::centralGradient(const Vec3& p, Real* value) {
     // h = cbrt(eps) * scale balances rounding (eps |f| / h) against truncation (h^2 f''' / 6).
     const Real h = std::cbrt(std::numeric_limits<Real>::epsilon()) * m_program.scale();
-    // The six points, evaluated together (one BVH walk per primitive group for all of them)
-    Vec3 pts[6];
+    // The six points (and p), evaluated together (one BVH walk per primitive group for all)
+    Vec3 pts[7];
     for (int i = 0; i < 3; ++i) {
         pts[2 * i] = p;
         pts[2 * i + 1] = p;
         pts[2 * i][i] += h;  // the step actually taken is (a_i - b_i), representable by construction
         pts[2 * i + 1][i] -= h;
     }
-    Real f[6];
-    m_evaluations += 6;
-    detail::evalTapeAt(m_program.data(), 0, pts, 6, f, *m_scratch, 0);
+    pts[6] = p;
+    const std::size_t n = value ? 7 : 6;
+    Real f[7];
+    m_evaluations += n;
+    detail::evalTapeAt(m_program.data(), 0, pts, n, f, *m_scratch, 0);
+    if (value) *value = f[6];
     Vec3 g;
     for (int i = 0; i < 3; ++i) g[i] = (f[2 * i] - f[2 * i + 1]) / (pts[2 * i][i] - pts[2 * i + 1][i]);
     return g;

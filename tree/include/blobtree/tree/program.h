@@ -106,8 +106,9 @@ public:
     Real value(const Vec3& p);
     /// Value and analytic gradient.
     Real valueAndGradient(const Vec3& p, Vec3& gradient);
-    /// Central-difference gradient with step h = cbrt(eps) * scale, made representable.
-    Vec3 centralGradient(const Vec3& p);
+    /// Central-difference gradient with step h = cbrt(eps) * scale, made representable; with
+    /// @p value, also f(p) (equal to value(p)), evaluated with the six other points.
+    Vec3 centralGradient(const Vec3& p, Real* value = nullptr);
 
     /// Batches: @p n points in, values (and gradients) out.
     void values(const Vec3* points, std::size_t n, Real* values);
