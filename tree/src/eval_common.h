@@ -21,8 +21,16 @@ struct Level {
     std::vector<Real> bv;  // batch values: registers x kChunk
 };
 
+/// BVH leaves of the root tape's primitive groups (gatherLeaves): group i's are
+/// leaves[first[i], first[i + 1]).
+struct LeafLists {
+    bool active = false;
+    std::vector<std::uint32_t> leaves, first;
+};
+
 struct EvalScratch {
     std::deque<Level> levels;  // one per sub-program call depth (stable references)
+    LeafLists leaves;
     Level& level(int i) {
         while (int(levels.size()) <= i) levels.emplace_back();
         return levels[std::size_t(i)];
@@ -97,11 +105,11 @@ struct IntervalFold {
 /// Tape @p tape at tape point p, and its gradient if @p grad is not null.
 Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* grad,
               EvalScratch& s, int depth);
-/// Tape @p tape's values at @p n <= kChunk tape points, each equal bit for bit to evalTape's
-/// there; a primitive group's BVH is walked once for the points' bounding box (for stencils of
-/// nearby points, such as central differences).
-void evalTapeAt(const ProgramData& d, std::uint32_t tape, const Vec3* pts, std::size_t n,
-                Real* out, EvalScratch& s, int depth);
+/// Gathers into s.leaves, for each primitive group of the root tape, the BVH leaves that the
+/// walks at any of the points @p pts reach (for a stencil of nearby points, such as central
+/// differences: one walk for all of them). While s.leaves.active, evalTape at depth 0 visits
+/// only those, with the same result at those points.
+void gatherLeaves(const ProgramData& d, const Vec3* pts, std::size_t n, EvalScratch& s);
 /// A primitive group at tape point p.
 Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad);
 /// An instance's sub-program at tape point p (its gradient mapped back to the tape).

@@ -5,8 +5,12 @@
 
 namespace blobtree::detail {
 
-/// A primitive group at tape point p.
-Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
+namespace {
+
+/// A primitive group at tape point p, its members visited by @p walk(q, visit) (q the frame
+/// point): the fold of evalPrims and evalPrimsOnLeaves.
+template <typename Walk>
+Real foldPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad, Walk&& walk) {
     Vec3 q = toFrame(t, g.frame, p);
     PointFold fold{g.op, grad != nullptr};
     auto visit = [&](std::uint32_t m) {
@@ -24,143 +28,65 @@ Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
     if (g.bvh.empty()) {
         for (std::uint32_t m = 0; m < g.size(); ++m) visit(m);
     } else {
-        g.bvh.forEachContaining(q, visit);
+        walk(q, visit);
     }
     fold.finish(g.size(), g.includeZero);
     if (grad) *grad = g.frame == 0 ? fold.ga : Vec3(t.frames[g.frame].gradientMap * fold.ga);
     return fold.acc;
 }
 
-namespace {
-
-/// A primitive group's value at n <= kChunk tape points, each bit for bit what evalPrims gives
-/// there: the BVH leaves that overlap the points' bounding box (in the frame) are gathered in
-/// one walk, in depth-first order, and each point visits the items of those whose box contains
-/// it, which are the leaves evalPrims' own walk reaches, in the same order.
-void evalPrimsAt(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t n, Real* out) {
-    if (g.bvh.empty()) {
-        for (std::size_t i = 0; i < n; ++i) out[i] = evalPrims(t, g, pts[i], nullptr);
-        return;
-    }
-    Vec3 q[kChunk];
-    AABB box;
-    for (std::size_t i = 0; i < n; ++i) {
-        q[i] = toFrame(t, g.frame, pts[i]);
-        box.extend(q[i]);
-    }
-    // Leaves gathered on the stack; more than fit (a crowded neighbourhood) take the point walks
-    constexpr int kMaxLeaves = 128;
-    std::uint32_t leaves[kMaxLeaves];
-    int nl = 0;
-    bool overflow = false;
-    const std::vector<Bvh::Node>& nodes = g.bvh.nodes;
-    {
-        std::uint32_t stack[64];
-        int sp = 0;
-        std::uint32_t k = 0;
-        for (;;) {
-            const Bvh::Node& node = nodes[k];
-            if (node.box.overlaps(box)) {
-                if (node.count == 0) {
-                    stack[sp++] = node.first;
-                    k = k + 1;
-                    continue;
-                }
-                if (nl == kMaxLeaves) {
-                    overflow = true;
-                    break;
-                }
-                leaves[nl++] = k;
-            }
-            if (sp == 0) break;
-            k = stack[--sp];
+/// evalPrims with the BVH leaves gathered in @p leaves: the items of those whose box holds
+/// the frame point, which are the leaves the BVH walk at the point reaches, in its order (the
+/// same members in the same order: the same value and gradient bit for bit).
+Real evalPrimsOnLeaves(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad,
+                       const std::uint32_t* leaves, std::size_t n) {
+    return foldPrims(t, g, p, grad, [&](const Vec3& q, auto& visit) {
+        for (std::size_t l = 0; l < n; ++l) {
+            const Bvh::Node& leaf = g.bvh.nodes[leaves[l]];
+            if (!leaf.box.contains(q)) continue;
+            for (std::uint32_t j = 0; j < leaf.count; ++j) visit(g.bvh.items[leaf.first + j]);
         }
-    }
-    if (overflow) {
-        for (std::size_t i = 0; i < n; ++i) out[i] = evalPrims(t, g, pts[i], nullptr);
-        return;
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-        PointFold fold{g.op, false};
-        const Vec3& qi = q[i];
-        for (int l = 0; l < nl; ++l) {
-            const Bvh::Node& leaf = nodes[leaves[l]];
-            if (!leaf.box.contains(qi)) continue;
-            for (std::uint32_t j = 0; j < leaf.count; ++j) {
-                const std::uint32_t m = g.bvh.items[leaf.first + j];
-                Vec3 c;
-                Real u = g.distanceSquared(m, qi, c) * g.invR2[m];
-                Real v = 0;
-                if (u < g.uCut[m]) {
-                    Real dK;
-                    v = g.strength[m] * g.kernels[g.kernel[m]].valueDerivativeSq(u, dK);
-                }
-                fold.add(v, Vec3::Zero());
-            }
-        }
-        fold.finish(g.size(), g.includeZero);
-        out[i] = fold.acc;
-    }
+    });
 }
 
 }  // namespace
 
-void evalTapeAt(const ProgramData& d, std::uint32_t tape, const Vec3* pts, std::size_t n,
-                Real* out, EvalScratch& s, int depth) {
-    const Tape& t = *d.tapes[tape];
-    Level& L = s.level(depth);
-    if (L.bv.size() < std::size_t(t.registers) * kChunk) L.bv.resize(std::size_t(t.registers) * kChunk);
-    const Real twoIso = 2 * d.params.iso;
-    // Register r's values at the n points
-    auto reg = [&](std::uint32_t r) { return L.bv.data() + std::size_t(r) * kChunk; };
-    for (const Clause& c : t.clauses) {
-        Real* o = reg(c.out);
-        // The register operands, for the clauses that have them
-        const Real* a = detail::opInfo(c.op).a == Operand::Register ? reg(c.a) : nullptr;
-        const Real* b = detail::opInfo(c.op).b == Operand::Register ? reg(c.b) : nullptr;
-        switch (c.op) {
-            case Op::Const:
-                for (std::size_t i = 0; i < n; ++i) o[i] = t.constants[c.a];
-                break;
-            case Op::Prims: evalPrimsAt(t, t.prims[c.a], pts, n, o); break;
-            case Op::Instances:
-                for (std::size_t i = 0; i < n; ++i)
-                    o[i] = evalInstGroup(d, t.instGroups[c.a], pts[i], nullptr, s, depth);
-                break;
-            case Op::Call:
-                for (std::size_t i = 0; i < n; ++i)
-                    o[i] = evalInstance(d, (*d.instances)[c.a], pts[i], nullptr, s, depth);
-                break;
-            case Op::Implicit: {
-                const ImplicitLeaf& leaf = t.implicits[c.a];
-                for (std::size_t i = 0; i < n; ++i)
-                    o[i] = d.params.iso - leaf.shape.value(toFrame(t, leaf.frame, pts[i]));
-                break;
-            }
-            case Op::Add:
-                for (std::size_t i = 0; i < n; ++i) o[i] = a[i] + b[i];
-                break;
-            case Op::Max:
-                for (std::size_t i = 0; i < n; ++i) o[i] = b[i] > a[i] ? b[i] : a[i];
-                break;
-            case Op::Min:
-                for (std::size_t i = 0; i < n; ++i) o[i] = b[i] < a[i] ? b[i] : a[i];
-                break;
-            case Op::Diff:
-                for (std::size_t i = 0; i < n; ++i) {
-                    Real bi = twoIso - b[i];
-                    o[i] = bi < a[i] ? bi : a[i];
+Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
+    return foldPrims(t, g, p, grad,
+                     [&](const Vec3& q, auto& visit) { g.bvh.forEachContaining(q, visit); });
+}
+
+void gatherLeaves(const ProgramData& d, const Vec3* pts, std::size_t n, EvalScratch& s) {
+    const Tape& t = *d.tapes[0];
+    LeafLists& L = s.leaves;
+    L.leaves.clear();
+    L.first.assign(1, 0);
+    for (const PrimGroup& g : t.prims) {
+        if (!g.bvh.empty()) {
+            // The points' bounding box in the group's frame, computed from the frame points
+            // evalPrims will use: each holds the box, so each leaf whose box holds one of
+            // them overlaps it and is reached here, in depth-first order
+            AABB box;
+            for (std::size_t i = 0; i < n; ++i) box.extend(toFrame(t, g.frame, pts[i]));
+            std::uint32_t stack[64];
+            int sp = 0;
+            std::uint32_t k = 0;
+            for (;;) {
+                const Bvh::Node& node = g.bvh.nodes[k];
+                if (node.box.overlaps(box)) {
+                    if (node.count == 0) {
+                        stack[sp++] = node.first;
+                        k = k + 1;
+                        continue;
+                    }
+                    L.leaves.push_back(k);
                 }
-                break;
-            case Op::Reflect:
-                for (std::size_t i = 0; i < n; ++i) o[i] = twoIso - a[i];
-                break;
-            case Op::Copy:
-                for (std::size_t i = 0; i < n; ++i) o[i] = a[i];
-                break;
+                if (sp == 0) break;
+                k = stack[--sp];
+            }
         }
+        L.first.push_back(std::uint32_t(L.leaves.size()));
     }
-    std::copy(reg(t.result), reg(t.result) + n, out);
 }
 
 Real evalInstance(const ProgramData& d, const Instance& inst, const Vec3& p, Vec3* grad,
@@ -217,7 +143,15 @@ Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* gra
                 v[c.out] = t.constants[c.a];
                 if (wantG) g[c.out].setZero();
                 break;
-            case Op::Prims: v[c.out] = evalPrims(t, t.prims[c.a], p, wantG ? &g[c.out] : nullptr); break;
+            case Op::Prims:
+                if (depth == 0 && s.leaves.active) {  // the root tape, within gathered leaves
+                    const std::uint32_t* l = s.leaves.leaves.data() + s.leaves.first[c.a];
+                    v[c.out] = evalPrimsOnLeaves(t, t.prims[c.a], p, wantG ? &g[c.out] : nullptr, l,
+                                                 s.leaves.first[c.a + 1] - s.leaves.first[c.a]);
+                } else {
+                    v[c.out] = evalPrims(t, t.prims[c.a], p, wantG ? &g[c.out] : nullptr);
+                }
+                break;
             case Op::Instances:
                 v[c.out] = evalInstGroup(d, t.instGroups[c.a], p, wantG ? &g[c.out] : nullptr, s, depth);
                 break;

@@ -46,8 +46,10 @@ Vec3 Evaluator::centralGradient(const Vec3& p, Real* value) {
     pts[6] = p;
     const std::size_t n = value ? 7 : 6;
     Real f[7];
-    m_evaluations += n;
-    detail::evalTapeAt(m_program.data(), 0, pts, n, f, *m_scratch, 0);
+    detail::gatherLeaves(m_program.data(), pts, n, *m_scratch);
+    m_scratch->leaves.active = true;
+    for (std::size_t i = 0; i < n; ++i) f[i] = this->value(pts[i]);
+    m_scratch->leaves.active = false;
     if (value) *value = f[6];
     Vec3 g;
     for (int i = 0; i < 3; ++i) g[i] = (f[2 * i] - f[2 * i + 1]) / (pts[2 * i][i] - pts[2 * i + 1][i]);
