@@ -185,11 +185,18 @@ Tree csgTree(RandomTrees& r, int depth) {
     }
 }
 
-void report(const char* what, long scenes, const Tally& t) {
+/// Prints the tally and checks it: no mismatch, and enough rays of each kind.
+void check(const char* what, long scenes, const Tally& t) {
     std::printf(
         "[any-hit] %-8s scenes %ld rays %ld hits %ld short ranges %ld origins inside %ld "
         "mismatches %ld\n",
         what, scenes, t.rays, t.hits, t.shortRanges, t.inside, t.mismatches);
+    INFO(t.firstMismatch);
+    CHECK(t.mismatches == 0);
+    CHECK(t.rays >= 35000);
+    CHECK(t.hits > t.rays / 10);
+    CHECK(t.shortRanges > t.rays / 20);
+    CHECK(t.inside > t.rays / 40);
 }
 
 }  // namespace
@@ -208,51 +215,36 @@ TEST_CASE("anyHit agrees with closestHit on the exact path", "[raymarch][blob][a
         ++scenes;
         compareRays(p, r, 300, "exact seed " + std::to_string(seed), tally);
     }
-    report("exact", scenes, tally);
-    INFO(tally.firstMismatch);
-    CHECK(tally.mismatches == 0);
-    CHECK(tally.rays >= 35000);
-    CHECK(tally.hits > tally.rays / 10);
-    CHECK(tally.shortRanges > tally.rays / 20);
-    CHECK(tally.inside > tally.rays / 40);
+    check("exact", scenes, tally);
+}
+
+/// Up to 120 scenes made by @p make from seeds times @p mult, those of the path @p onPath
+/// takes, until 40000 rays are compared.
+template <typename Make, typename OnPath>
+void compareScenes(const char* what, std::uint64_t mult, int raysPerScene, Make&& make,
+                   OnPath&& onPath) {
+    Tally tally;
+    long scenes = 0;
+    for (std::uint64_t seed = 1; seed <= 120 && tally.rays < 40000; ++seed) {
+        RandomTrees r(seed * mult);
+        const Program p = make(r);
+        if (!onPath(BlobIntersector(p))) continue;
+        ++scenes;
+        compareRays(p, r, raysPerScene, std::string(what) + " seed " + std::to_string(seed), tally);
+    }
+    check(what, scenes, tally);
 }
 
 TEST_CASE("anyHit agrees with closestHit on the generic path", "[raymarch][blob][any-hit]") {
-    Tally tally;
-    long scenes = 0;
-    for (std::uint64_t seed = 1; seed <= 120 && tally.rays < 40000; ++seed) {
-        RandomTrees r(seed * 104729);
-        const Program p = compile(r.tree(r.integer(2, 4), false), FieldParams{});
-        BlobIntersector probe(p);
-        if (probe.exact() || probe.exactCsg()) continue;
-        ++scenes;
-        compareRays(p, r, 300, "generic seed " + std::to_string(seed), tally);
-    }
-    report("generic", scenes, tally);
-    INFO(tally.firstMismatch);
-    CHECK(tally.mismatches == 0);
-    CHECK(tally.rays >= 35000);
-    CHECK(tally.hits > tally.rays / 10);
-    CHECK(tally.shortRanges > tally.rays / 20);
-    CHECK(tally.inside > tally.rays / 40);
+    compareScenes(
+        "generic", 104729, 300,
+        [](RandomTrees& r) { return compile(r.tree(r.integer(2, 4), false), FieldParams{}); },
+        [](const BlobIntersector& bi) { return !bi.exact() && !bi.exactCsg(); });
 }
 
 TEST_CASE("anyHit agrees with closestHit on exact CSG", "[raymarch][csg][any-hit]") {
-    Tally tally;
-    long scenes = 0;
-    for (std::uint64_t seed = 1; seed <= 120 && tally.rays < 40000; ++seed) {
-        RandomTrees r(seed * 15485863);
-        const Program p = compile(csgTree(r, r.integer(1, 3)), FieldParams{});
-        BlobIntersector probe(p);
-        if (!probe.exactCsg()) continue;
-        ++scenes;
-        compareRays(p, r, 150, "csg seed " + std::to_string(seed), tally);
-    }
-    report("csg", scenes, tally);
-    INFO(tally.firstMismatch);
-    CHECK(tally.mismatches == 0);
-    CHECK(tally.rays >= 35000);
-    CHECK(tally.hits > tally.rays / 10);
-    CHECK(tally.shortRanges > tally.rays / 20);
-    CHECK(tally.inside > tally.rays / 40);
+    compareScenes(
+        "csg", 15485863, 150,
+        [](RandomTrees& r) { return compile(csgTree(r, r.integer(1, 3)), FieldParams{}); },
+        [](const BlobIntersector& bi) { return bi.exactCsg(); });
 }
