@@ -5,8 +5,12 @@
 
 namespace blobtree::detail {
 
-/// A primitive group at tape point p.
-Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
+namespace {
+
+/// A primitive group at tape point p, its members visited by @p walk(q, visit) (q the frame
+/// point): the fold of evalPrims and evalPrimsOnLeaves.
+template <typename Walk>
+Real foldPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad, Walk&& walk) {
     Vec3 q = toFrame(t, g.frame, p);
     PointFold fold{g.op, grad != nullptr};
     auto visit = [&](std::uint32_t m) {
@@ -24,11 +28,65 @@ Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
     if (g.bvh.empty()) {
         for (std::uint32_t m = 0; m < g.size(); ++m) visit(m);
     } else {
-        g.bvh.forEachContaining(q, visit);
+        walk(q, visit);
     }
     fold.finish(g.size(), g.includeZero);
     if (grad) *grad = g.frame == 0 ? fold.ga : Vec3(t.frames[g.frame].gradientMap * fold.ga);
     return fold.acc;
+}
+
+/// evalPrims with the BVH leaves gathered in @p leaves: the items of those whose box holds
+/// the frame point, which are the leaves the BVH walk at the point reaches, in its order (the
+/// same members in the same order: the same value and gradient bit for bit).
+Real evalPrimsOnLeaves(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad,
+                       const std::uint32_t* leaves, std::size_t n) {
+    return foldPrims(t, g, p, grad, [&](const Vec3& q, auto& visit) {
+        for (std::size_t l = 0; l < n; ++l) {
+            const Bvh::Node& leaf = g.bvh.nodes[leaves[l]];
+            if (!leaf.box.contains(q)) continue;
+            for (std::uint32_t j = 0; j < leaf.count; ++j) visit(g.bvh.items[leaf.first + j]);
+        }
+    });
+}
+
+}  // namespace
+
+Real evalPrims(const Tape& t, const PrimGroup& g, const Vec3& p, Vec3* grad) {
+    return foldPrims(t, g, p, grad,
+                     [&](const Vec3& q, auto& visit) { g.bvh.forEachContaining(q, visit); });
+}
+
+void gatherLeaves(const ProgramData& d, const Vec3* pts, std::size_t n, EvalScratch& s) {
+    const Tape& t = *d.tapes[0];
+    LeafLists& L = s.leaves;
+    L.leaves.clear();
+    L.first.assign(1, 0);
+    for (const PrimGroup& g : t.prims) {
+        if (!g.bvh.empty()) {
+            // The points' bounding box in the group's frame, computed from the frame points
+            // evalPrims will use: each holds the box, so each leaf whose box holds one of
+            // them overlaps it and is reached here, in depth-first order
+            AABB box;
+            for (std::size_t i = 0; i < n; ++i) box.extend(toFrame(t, g.frame, pts[i]));
+            std::uint32_t stack[64];
+            int sp = 0;
+            std::uint32_t k = 0;
+            for (;;) {
+                const Bvh::Node& node = g.bvh.nodes[k];
+                if (node.box.overlaps(box)) {
+                    if (node.count == 0) {
+                        stack[sp++] = node.first;
+                        k = k + 1;
+                        continue;
+                    }
+                    L.leaves.push_back(k);
+                }
+                if (sp == 0) break;
+                k = stack[--sp];
+            }
+        }
+        L.first.push_back(std::uint32_t(L.leaves.size()));
+    }
 }
 
 Real evalInstance(const ProgramData& d, const Instance& inst, const Vec3& p, Vec3* grad,
@@ -85,7 +143,15 @@ Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* gra
                 v[c.out] = t.constants[c.a];
                 if (wantG) g[c.out].setZero();
                 break;
-            case Op::Prims: v[c.out] = evalPrims(t, t.prims[c.a], p, wantG ? &g[c.out] : nullptr); break;
+            case Op::Prims:
+                if (depth == 0 && s.leaves.active) {  // the root tape, within gathered leaves
+                    const std::uint32_t* l = s.leaves.leaves.data() + s.leaves.first[c.a];
+                    v[c.out] = evalPrimsOnLeaves(t, t.prims[c.a], p, wantG ? &g[c.out] : nullptr, l,
+                                                 s.leaves.first[c.a + 1] - s.leaves.first[c.a]);
+                } else {
+                    v[c.out] = evalPrims(t, t.prims[c.a], p, wantG ? &g[c.out] : nullptr);
+                }
+                break;
             case Op::Instances:
                 v[c.out] = evalInstGroup(d, t.instGroups[c.a], p, wantG ? &g[c.out] : nullptr, s, depth);
                 break;

@@ -32,16 +32,27 @@ Real Evaluator::valueAndGradient(const Vec3& p, Vec3& gradient) {
     return detail::evalTape(m_program.data(), 0, p, &gradient, *m_scratch, 0);
 }
 
-Vec3 Evaluator::centralGradient(const Vec3& p) {
+Vec3 Evaluator::centralGradient(const Vec3& p, Real* value) {
     // h = cbrt(eps) * scale balances rounding (eps |f| / h) against truncation (h^2 f''' / 6).
     const Real h = std::cbrt(std::numeric_limits<Real>::epsilon()) * m_program.scale();
-    Vec3 g;
+    // The six points (and p), evaluated together (one BVH walk per primitive group for all)
+    Vec3 pts[7];
     for (int i = 0; i < 3; ++i) {
-        Vec3 a = p, b = p;
-        a[i] += h;  // the step actually taken is (a_i - b_i), representable by construction
-        b[i] -= h;
-        g[i] = (value(a) - value(b)) / (a[i] - b[i]);
+        pts[2 * i] = p;
+        pts[2 * i + 1] = p;
+        pts[2 * i][i] += h;  // the step actually taken is (a_i - b_i), representable by construction
+        pts[2 * i + 1][i] -= h;
     }
+    pts[6] = p;
+    const std::size_t n = value ? 7 : 6;
+    Real f[7];
+    detail::gatherLeaves(m_program.data(), pts, n, *m_scratch);
+    m_scratch->leaves.active = true;
+    for (std::size_t i = 0; i < n; ++i) f[i] = this->value(pts[i]);
+    m_scratch->leaves.active = false;
+    if (value) *value = f[6];
+    Vec3 g;
+    for (int i = 0; i < 3; ++i) g[i] = (f[2 * i] - f[2 * i + 1]) / (pts[2 * i][i] - pts[2 * i + 1][i]);
     return g;
 }
 
