@@ -197,6 +197,11 @@ struct SuperellipsoidF {
     /// F is convex for e1, e2 <= 2: N = (|x|^a2 + |y|^a2)^(1/a2) is a norm for a2 >= 1, and
     /// F = N^a1 + |z|^a1 - 1 is a sum of convex functions for a1 >= 1.
     bool convex() const { return a1 >= 1 && a2 >= 1; }
+    static constexpr bool kMayBeConcave = true;
+    /// F is concave wherever x, y and z keep their signs for e1 >= e2 >= 2: |x|^a2 and
+    /// |y|^a2 are concave in (|x|, |y|) for a2 <= 1, so is their sum S, and S^beta for
+    /// beta = a1 / a2 <= 1 (concave and nondecreasing of concave), and |z|^a1 for a1 <= 1.
+    bool concave() const { return a1 <= 1 && a2 <= 1 && beta <= 1; }
     int planes(Vec3* n) const {
         n[0] = Vec3(1, 0, 0);
         n[1] = Vec3(0, 1, 0);
@@ -251,6 +256,7 @@ struct SupertoroidF {
 
     SupertoroidF(Real R, Real r, Real e1, Real e2) : major(R), minor(r), a1(2 / e1), a2(2 / e2) {}
     static constexpr bool kMayBeConvex = false;  // the hole
+    static constexpr bool kMayBeConcave = false;
     AABB box() const {
         Real ext = major + minor;
         return AABB(Vec3(-ext, -ext, -minor), Vec3(ext, ext, minor));
@@ -330,6 +336,7 @@ struct RatioquadricF {
 
     explicit RatioquadricF(const Vec3& e) : p{e.x(), e.y(), e.z()} {}
     static constexpr bool kMayBeConvex = false;  // g_p(x^2) saturates for p < 1
+    static constexpr bool kMayBeConcave = false;
     AABB box() const { return AABB(Vec3::Constant(-1), Vec3::Constant(1)); }
     int planes(Vec3* n) const {
         n[0] = Vec3(1, 0, 0);
@@ -554,6 +561,143 @@ ConvexSpan convexSpan(const Chord& ch, const Shape& shape, Real minWidth, bool f
     return span;
 }
 
+/// The crossings s (ascending) of a chord of a shape whose F is concave wherever x, y and z
+/// keep their signs (concave()), found without the general engine. The chord is cut at the
+/// planes x = 0, y = 0, z = 0 only; on each piece f(s) = F(o + s d) is concave, so {f >= 0}
+/// (the outside) is one interval and the piece holds at most two crossings:
+/// - f < 0 at one end and f >= 0 at the other: one crossing (refineRoot on the piece, from the
+///   Newton step at the end inside, which for a concave f lands between that end and the root).
+/// - f >= 0 at both ends: f >= 0 on the piece (a concave f lies above its chord), none.
+/// - f < 0 at both ends: the tangents at the ends bound f from above (Kelley's cutting planes
+///   as in convexSpan, mirrored). Where they meet, their common value v* is the largest value
+///   that bound allows: v* below minus the rounding of f and f' proves the piece is inside.
+///   Otherwise f(s*) >= 0 is a point outside, with one crossing on each side; else s* replaces
+///   the end on its side of the maximum (by the sign of f'(s*)) and the tangents are drawn
+///   again (a midpoint where the bracket has not halved in three steps). f' <= 0 at the left
+///   end, or f' >= 0 at the right one, also proves the piece inside. The search ends without a
+///   crossing when the piece narrows to the grazing width (minWidth) of the general engine.
+/// An end of a piece at a cut has no tangent (there f' is infinite for an exponent below 1, or
+/// its sign is that of the neighbouring piece); nor has an end whose coordinates do not all
+/// have the piece's signs (rounding next to a plane). A missing tangent bounds nothing: with
+/// one tangent the bound is that line's value at the other end, with none the piece is halved.
+/// As in the general engine, a negative F at the box entry (exit) is a crossing there.
+/// With @p firstOnly the pieces after the first whose crossings pass @p accept are skipped.
+/// @return false (and @p out undefined) where a value or an interior point's derivative is
+/// not finite, or an interior point falls on the wrong side of a plane: the general engine
+/// takes the chord then.
+template <typename Shape, typename Accept>
+bool concaveCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Accept&& accept,
+                      RayCrossings& out) {
+    const Vec3& o = ch.o;
+    const Vec3& d = ch.d;
+    auto FD = [&](Real s, Real& f, Real& df) { shape.valueAndDerivative(o + s * d, d, f, df); };
+    // f and f' at s; true if f' is a tangent's slope on the piece of signs @p sign
+    auto sample = [&](Real s, const Real* sign, Real& f, Real& df) {
+        Vec3 p = o + s * d;
+        shape.valueAndDerivative(p, d, f, df);
+        if (!std::isfinite(df)) return false;
+        for (int i = 0; i < 3; ++i)
+            if (!(p[i] * sign[i] > 0)) return false;
+        return true;
+    };
+    Real cuts[5];
+    int nc = 0;
+    cuts[nc++] = ch.sLo;
+    for (int i = 0; i < 3; ++i) {
+        if (d[i] == 0) continue;
+        Real s = -o[i] / d[i];
+        if (s > ch.sLo && s < ch.sHi) cuts[nc++] = s;
+    }
+    cuts[nc++] = ch.sHi;
+    for (int i = 1; i < nc; ++i)
+        for (int j = i; j > 0 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
+    Real fc[5];
+    for (int k = 0; k < nc; ++k) fc[k] = shape.value(o + cuts[k] * d);
+    for (int k = 0; k < nc; ++k)
+        if (!std::isfinite(fc[k])) return false;
+    out.clear();
+    if (ch.startsOnBox && fc[0] < 0) out.push_back(ch.sLo);
+    auto accepted = [&] {
+        for (Real s : out)
+            if (accept(s)) return true;
+        return false;
+    };
+    for (int k = 0; k + 1 < nc && !(firstOnly && accepted()); ++k) {
+        Real l = cuts[k], r = cuts[k + 1];
+        if (!(r > l)) continue;
+        Real fl = fc[k], fr = fc[k + 1];
+        bool inL = fl < 0, inR = fr < 0;
+        if (!inL && !inR) continue;
+        Vec3 pm = o + (0.5 * l + 0.5 * r) * d;
+        Real sign[3];
+        for (int i = 0; i < 3; ++i) sign[i] = pm[i] >= 0 ? 1 : -1;
+        // Tangents at the chord's ends only (see above)
+        Real dl = 0, dr = 0;
+        bool tl = k == 0 && sample(l, sign, fl, dl);
+        bool tr = k + 2 == nc && sample(r, sign, fr, dr);
+        if (inL != inR) {
+            Real start = std::numeric_limits<Real>::quiet_NaN();
+            if (inL && tl && dl > 0) start = l - fl / dl;
+            if (inR && tr && dr < 0) start = r - fr / dr;
+            out.push_back(refineRoot(l, r, fl, fr, FD, 0, start));
+            continue;
+        }
+        Real width = r - l;
+        int sinceHalving = 0;
+        for (int it = 0; it < 200; ++it) {
+            if (!(r - l > ch.minWidth) || (tl && !(dl > 0)) || (tr && !(dr < 0))) break;
+            Real m = 0.5 * (l + r), vStar = kInfinity, slopes = 0;
+            if (tl && tr) {
+                // The tangents at l and r meet at l + x
+                Real x = (fr - fl - dr * (r - l)) / (dl - dr);
+                vStar = fl + dl * x;
+                if (l + x > l && l + x < r && sinceHalving < 3) m = l + x;
+                slopes = dl - dr;
+            } else if (tl) {
+                vStar = fl + dl * (r - l);
+                slopes = dl;
+            } else if (tr) {
+                vStar = fr - dr * (r - l);
+                slopes = -dr;
+            }
+            // Rounding of f (its terms are at most |f| + 2 in magnitude) and of f' (relative)
+            Real err =
+                gamma(32) * (std::fabs(fl) + std::fabs(fr) + 4) + gamma(16) * slopes * (r - l);
+            if (vStar < -err) break;
+            Real fm = 0, dm = 0;
+            bool tm = sample(m, sign, fm, dm);
+            if (!std::isfinite(fm)) return false;
+            if (fm >= 0) {
+                out.push_back(refineRoot(l, m, fl, fm, FD, 0));
+                out.push_back(refineRoot(m, r, fm, fr, FD, 0));
+                break;
+            }
+            if (!tm) return false;
+            if (dm > 0) {
+                l = m;
+                fl = fm;
+                dl = dm;
+                tl = true;
+            } else if (dm < 0) {
+                r = m;
+                fr = fm;
+                dr = dm;
+                tr = true;
+            } else {
+                break;  // the maximum, f < 0 there
+            }
+            if (r - l <= 0.5 * width) {
+                width = r - l;
+                sinceHalving = 0;
+            } else {
+                ++sinceHalving;
+            }
+        }
+    }
+    if (!(firstOnly && accepted()) && ch.endsOnBox && fc[nc - 1] < 0) out.push_back(ch.sHi);
+    return true;
+}
+
 /// Crossings s (ascending) of the chord. With @p firstOnly, stops at the first crossing whose
 /// t lies in the open (tMin, tMax).
 template <typename Shape>
@@ -588,6 +732,20 @@ void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tM
                 // it ends inside off the box
                 if ((!span.startIn || ch.startsOnBox) && report(span.in[0])) return;
                 if ((!span.endIn || ch.endsOnBox) && !std::isnan(span.in[1])) report(span.in[1]);
+                return;
+            }
+        }
+    }
+    if constexpr (Shape::kMayBeConcave) {
+        if (shape.concave()) {
+            auto accept = [&](Real x) {
+                Real t = ch.tEnter + x;
+                return t > tMin && t < tMax;
+            };
+            RayCrossings found;
+            if (concaveCrossings(ch, shape, firstOnly, accept, found)) {
+                for (Real x : found)
+                    if (report(x)) return;
                 return;
             }
         }

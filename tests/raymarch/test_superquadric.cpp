@@ -618,6 +618,28 @@ TEST_CASE("Superellipsoid with exponents evaluated by multiplications",
     checkShapeStats(st, n / 10);
 }
 
+// Exponents e1 >= e2 >= 2, where F is concave on each octant and superquadric.cpp traces the
+// chord by tangents per octant instead of the general engine: random ones, the bench's star
+// [2.5, 2.5] and e2 = 2 (|x|^a2 with a2 = 1: a kink, not an infinite slope, at x = 0).
+TEST_CASE("Superellipsoid with concave exponents against a long double reference",
+          "[raymarch][superquadric]") {
+    const int n = 50000;
+    ShapeStats st = runSq(
+        "superellipsoid concave", 75, n,
+        [&](Rng& g, double& scale, std::vector<double>& params) {
+            double e2 = g.chance(0.2) ? 2.0 : g.logUniform(2, 8);
+            double e1 = g.chance(0.2) ? e2 : g.logUniform(e2, 8);
+            if (g.chance(0.2)) e1 = e2 = 2.5;
+            params = {e1, e2};
+            scale = 1;
+            return superellipsoidRef(e1, e2);
+        },
+        [](const Ray& r, const std::vector<double>& p, ShapeHit& h) {
+            return intersectSuperellipsoid(r, p[0], p[1], 0, kInfinity, h);
+        });
+    checkShapeStats(st, n / 10);
+}
+
 // F and grad F by the ray tests' arithmetic (the normal at a hit) against the long double
 // reference, at points in and around the box, exponents random and of the multiplication path.
 TEST_CASE("Superellipsoid value and gradient against long double", "[raymarch][superquadric]") {
