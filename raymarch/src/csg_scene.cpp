@@ -715,10 +715,20 @@ bool CsgTracer::trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi,
             hi = b1;
         }
         ++m_shapeTests;
-        s.plain.clear();
-        shapeIntervals(local, m_scene->shapes()[n.payload], lo, hi, s.plain);
         const ClipEnds clipped(lo, hi);
         const Surface sf{frame, n.payload, 0};
+        if (query != Query::All) {
+            // The first end the loop below would take, where the shape can skip the rest
+            const EndWindows windows{std::max(tMin, clipped.lo), tMax, tMin,
+                                     std::min(tMax, clipped.hi)};
+            Real t = 0;
+            bool entering = false;
+            int first =
+                shapeFirstEnd(local, m_scene->shapes()[n.payload], lo, hi, windows, t, entering);
+            if (first >= 0) return first == 1 && take(t, sf, false, entering);
+        }
+        s.plain.clear();
+        shapeIntervals(local, m_scene->shapes()[n.payload], lo, hi, s.plain);
         for (const RayInterval& iv : s.plain) {
             for (int e = 0; e < 2; ++e) {
                 Real t = e == 0 ? iv.t0 : iv.t1;

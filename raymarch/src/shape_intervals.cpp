@@ -111,6 +111,13 @@ void shapeIntervals(const Ray& ray, const ImplicitShape& shape, Real tMin, Real 
     }
 }
 
+int shapeFirstEnd(const Ray& ray, const ImplicitShape& shape, Real tMin, Real tMax,
+                  const EndWindows& windows, Real& t, bool& entering) {
+    if (shape.type != ShapeType::Superellipsoid) return -1;
+    return superellipsoidFirstEnd(ray, shape.exponents[0], shape.exponents[1], tMin, tMax, windows,
+                                  t, entering);
+}
+
 Real shapeValueAndGradient(const ImplicitShape& shape, const Vec3& p, Vec3& gradient) {
     if (shape.type == ShapeType::Superellipsoid) {
         Real f = 0;

@@ -479,7 +479,8 @@ Real convexRoot(Real x, Real fx, Real dfx, Real m, Real fm, FD&& fd) {
 /// The result: in[0] < in[1] (or in[0] == in[1] only where both are crossings), with startIn
 /// (endIn) set when the chord starts (ends) inside, in[0] = L (in[1] = R) then; an entry
 /// crossing is in[0] > L, or in[0] = L on the box entry. With @p firstOnly the exit is not
-/// refined once the entry crossing passes @p accept (in[1] is then NaN).
+/// refined once the entry crossing passes @p accept and lies before a point found inside
+/// (in[1] is then NaN, and in[1] > in[0] is known).
 struct ConvexSpan {
     enum class Status { Fallback, Empty, Span } status = Status::Empty;
     Real in[2] = {0, 0};
@@ -534,7 +535,8 @@ ConvexSpan convexSpan(const Chord& ch, const Shape& shape, Real minWidth, bool f
             if (fm < 0) {
                 span.status = ConvexSpan::Status::Span;
                 span.in[0] = convexRoot(l, fl, dl, m, fm, fd);
-                bool entryTaken = firstOnly && accept(span.in[0]);
+                // (in[0] < m makes in[1] >= m > in[0] without computing it)
+                bool entryTaken = firstOnly && span.in[0] < m && accept(span.in[0]);
                 span.in[1] = entryTaken ? nan : convexRoot(r, fr, dr, m, fm, fd);
                 break;
             }
@@ -882,7 +884,44 @@ void intervalsT(const Ray& ray, const Shape& shape, Real tMin, Real tMax, RayInt
                                  out);
 }
 
+/// The first end of intervalsT's interval, for a convex F, that the windows accept (see
+/// superellipsoidFirstEnd); the exit is not refined when the entry is accepted.
+template <typename Shape>
+int firstEndT(const Ray& ray, const Shape& shape, Real tMin, Real tMax, const EndWindows& w,
+              Real& t, bool& entering) {
+    if (!shape.convex()) return -1;
+    Chord ch = makeChord(ray, shape, tMin, tMax);
+    if (!ch.valid) return 0;
+    auto toT = [&](Real x) { return std::min(std::max(ch.tEnter + x, tMin), tMax); };
+    auto entryTaken = [&](Real x) {
+        Real t0 = toT(x);
+        return t0 > w.entryLo && t0 < w.entryHi;
+    };
+    ConvexSpan span = convexSpan(ch, shape, ch.minWidth, true, entryTaken);
+    if (span.status == ConvexSpan::Status::Fallback) return -1;
+    if (span.status == ConvexSpan::Status::Empty) return 0;
+    // in[1] is NaN only when in[1] > in[0] is known (convexSpan)
+    if (!std::isnan(span.in[1]) && !(span.in[1] > span.in[0])) return 0;
+    Real t0 = toT(span.in[0]);
+    if (t0 > w.entryLo) {
+        if (!(t0 < w.entryHi)) return 0;
+        t = t0;
+        entering = true;
+        return 1;
+    }
+    Real t1 = toT(span.in[1]);
+    if (!(t1 > w.exitLo && t1 < w.exitHi)) return 0;
+    t = t1;
+    entering = false;
+    return 1;
+}
+
 }  // namespace
+
+int superellipsoidFirstEnd(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                           const EndWindows& windows, Real& t, bool& entering) {
+    return firstEndT(ray, SuperellipsoidF(e1, e2), tMin, tMax, windows, t, entering);
+}
 
 bool intersectSuperellipsoid(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
                              ShapeHit& hit) {

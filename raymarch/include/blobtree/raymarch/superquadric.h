@@ -50,6 +50,7 @@
 
 #include <blobtree/raymarch/ray.h>
 #include <blobtree/raymarch/ray_intervals.h>
+#include <blobtree/raymarch/shape_intervals.h>
 #include <blobtree/raymarch/small_vector.h>
 
 namespace blobtree {
@@ -63,6 +64,13 @@ void superellipsoidCrossings(const Ray& ray, Real e1, Real e2, Real tMin, Real t
                              RayCrossings& out);
 void superellipsoidIntervals(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
                              RayIntervals& out);
+/// The first end of the intervals of superellipsoidIntervals(ray, e1, e2, tMin, tMax) that
+/// @p windows accepts (shape_intervals.h), the same value, for a convex F (e1, e2 <= 2); where an
+/// interval's start is accepted, its end is not refined. @return 1 with @p t and @p entering
+/// (the end starts the interval), 0 if no end is accepted, -1 where F is not convex or its
+/// values are not finite on the chord: superellipsoidIntervals answers then.
+int superellipsoidFirstEnd(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                           const EndWindows& windows, Real& t, bool& entering);
 /// F and grad F at @p p by the ray tests' own arithmetic (their exponents by multiplications
 /// where possible; see above), a few times cheaper than ImplicitShape::valueAndGradient.
 /// @return false where that is not a finite, nonzero gradient (on an axis with a2 or a1 < 1,
