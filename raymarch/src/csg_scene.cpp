@@ -125,7 +125,11 @@ class CsgBuilder {
         node.payload = std::uint32_t(m_s.m_shapes.size());
         m_s.m_shapes.push_back(shape);
         setBox(node, shape.bounds());
-        if (shape.type == ShapeType::Sphere || shape.type == ShapeType::Cube) node.cull = false;
+        // Their own tests reject as early: a sphere's and a cube's are as cheap as the box's,
+        // a torus's tests its bounding sphere, its slab |z| <= r and its hole first
+        if (shape.type == ShapeType::Sphere || shape.type == ShapeType::Cube ||
+            shape.type == ShapeType::Torus)
+            node.cull = false;
         return add(node);
     }
 

@@ -65,8 +65,8 @@ class CsgScene {
         bool bounded = false;  ///< box is finite (else the node is not culled)
         bool empty = false;    ///< the node's solid is known to be empty
         /// The ray is tested against box before the node is traced (bounded nodes, except
-        /// spheres and cubes, whose own tests are as cheap, and transforms, whose child's box
-        /// is tighter).
+        /// spheres, cubes and tori, whose own tests reject as early, and transforms, whose
+        /// child's box is tighter).
         bool cull = false;
         AABB box;              ///< holds the solid, widened; in the node's input coordinates
         std::uint32_t first = 0, count = 0;  ///< children: childList[first, first + count)
