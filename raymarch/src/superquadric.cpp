@@ -62,16 +62,23 @@ inline Real powLess1(Real x, Real xe, Real e) {
 /// roots and multiplications: x^e = x^q s^r with q = floor(e), s = x^(1/4), r = 4 (e - q),
 /// x^q by binary powering, x^(1/2) and x^(1/4) by sqrt. That is used only where its relative
 /// error bound (counted at construction in units of u, as below) is at most kMaxUlps, a few
-/// times std::pow's; other exponents use std::pow. The exponents 2 / e of typical
-/// superellipsoids (e = 2, 1, 0.5, 0.4, 0.25: 1, 2, 4, 5, 8; e = 1.6, 0.8: 1.25, 2.5) all
-/// take the multiplications, at a tenth of pow's cost.
+/// times std::pow's. The exponents 2 / e of typical superellipsoids (e = 2, 1, 0.5, 0.4, 0.25:
+/// 1, 2, 4, 5, 8; e = 1.6, 0.8: 1.25, 2.5) all take the multiplications, at a tenth of pow's
+/// cost. Other exponents up to kMaxLogExponent by exp2(e log2 x), two thirds of pow's
+/// instructions. With log2 and exp2 within an ulp (2 u), y = e log2 x is within 3 u relative
+/// and 2^y then within (3 |y| ln 2 + 2) u = (3 e |ln x| + 2) u relative: for x <= 1, as near
+/// the surface (where every term of F is at most 1), that is below (3 / e_nat + 2) u ~ 3.1 u
+/// of 1 in absolute terms (x^e e |ln x| <= 1 / e_nat, e_nat = 2.718...), as pow's own error
+/// of 2 u is in those terms; for x <= 2 (the sum |x|^a2 + |y|^a2 in the box) below
+/// (2.1 e + 2) u relative. Larger exponents use std::pow.
 /// Error counts: a product adds the errors of its factors and one rounding; sqrt halves its
 /// argument's error and adds a half (it is correctly rounded).
 class FixedPow {
   public:
     static constexpr Real kMaxUlps = 8;
+    static constexpr Real kMaxLogExponent = 16;
 
-    explicit FixedPow(Real e) : m_e(e) {
+    explicit FixedPow(Real e) : m_e(e), m_viaLog(e > 0 && e <= kMaxLogExponent) {
         Real k = 4 * e;
         if (!(k >= 0 && k <= 256 && k == std::floor(k))) return;
         int ki = int(k);
@@ -86,7 +93,7 @@ class FixedPow {
         m_fast = err <= kMaxUlps;
     }
     Real operator()(Real x) const {
-        if (!m_fast) return std::pow(x, m_e);
+        if (!m_fast) return m_viaLog ? std::exp2(m_e * std::log2(x)) : std::pow(x, m_e);
         Real y = power(x, m_q);
         if (m_r == 0) return y;
         Real h = std::sqrt(x);
@@ -126,6 +133,7 @@ class FixedPow {
     }
 
     Real m_e;
+    bool m_viaLog;  ///< not m_fast: exp2(e log2 x)
     int m_q = 0, m_r = 0;
     bool m_fast = false;
 };

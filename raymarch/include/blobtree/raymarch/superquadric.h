@@ -46,7 +46,15 @@
 /// one dimension), down to the same grazing width. Each crossing is refined by Newton's method
 /// from the end outside the solid, which for a convex F approaches the root monotonically.
 /// Exponents that are multiples of 1/4 (those of e = 2, 1, 0.5, 0.4, 0.25, 1.6, 0.8, ...) are
-/// evaluated by multiplications and square roots where that stays within 8 u, else by pow.
+/// evaluated by multiplications and square roots where that stays within 8 u, others up to 16
+/// by exp2(e log2 x) (within about 3 u of 1 where x <= 1), larger ones by pow.
+///
+/// The superellipsoid with e1 >= e2 >= 2 (the stars) has an F that is concave wherever x, y, z
+/// keep their signs (S = |x|^a2 + |y|^a2 is concave for a2 <= 1, S^beta for beta = e2 / e1
+/// <= 1, |z|^a1 for a1 <= 1). The chord is then cut at x = 0, y = 0, z = 0 only, and on each
+/// piece the tangents at its ends bound F from above (the convex path mirrored: one crossing
+/// for a sign change, else either a proof the piece is inside or a point outside with one
+/// crossing on each side), without the general engine's enclosures.
 
 #include <blobtree/raymarch/ray.h>
 #include <blobtree/raymarch/ray_intervals.h>
