@@ -435,6 +435,8 @@ CsgTracer::CsgTracer(std::shared_ptr<const CsgScene> scene, const IntersectOptio
     else if (root.kind == CsgScene::Kind::Transform &&
              m_scene->nodes()[m_scene->childList()[root.first]].kind == CsgScene::Kind::Shape)
         m_leaf = m_scene->childList()[root.first];
+    m_leafFirstEnd =
+        m_leaf != kNone && shapeHasFirstEnd(m_scene->shapes()[m_scene->nodes()[m_leaf].payload]);
 }
 
 CsgTracer::~CsgTracer() = default;
@@ -721,7 +723,7 @@ bool CsgTracer::trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi,
         ++m_shapeTests;
         const ClipEnds clipped(lo, hi);
         const Surface sf{frame, n.payload, 0};
-        if (query != Query::All) {
+        if (query != Query::All && m_leafFirstEnd) {
             // The first end the loop below would take, where the shape can skip the rest
             const EndWindows windows{std::max(tMin, clipped.lo), tMax, tMin,
                                      std::min(tMax, clipped.hi)};

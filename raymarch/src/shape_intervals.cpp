@@ -118,6 +118,11 @@ int shapeFirstEnd(const Ray& ray, const ImplicitShape& shape, Real tMin, Real tM
                                   t, entering);
 }
 
+bool shapeHasFirstEnd(const ImplicitShape& shape) {
+    return shape.type == ShapeType::Superellipsoid &&
+           superellipsoidIsConvex(shape.exponents[0], shape.exponents[1]);
+}
+
 Real shapeValueAndGradient(const ImplicitShape& shape, const Vec3& p, Vec3& gradient) {
     if (shape.type == ShapeType::Superellipsoid) {
         Real f = 0;

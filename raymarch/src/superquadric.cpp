@@ -92,8 +92,8 @@ class FixedPow {
         }
         m_fast = err <= kMaxUlps;
     }
-    Real operator()(Real x) const {
-        if (!m_fast) return m_viaLog ? std::exp2(m_e * std::log2(x)) : std::pow(x, m_e);
+    [[gnu::always_inline]] Real operator()(Real x) const {
+        if (!m_fast) return general(x);
         Real y = power(x, m_q);
         if (m_r == 0) return y;
         Real h = std::sqrt(x);
@@ -103,6 +103,10 @@ class FixedPow {
     }
 
   private:
+    /// Exponents off the multiplications
+    Real general(Real x) const {
+        return m_viaLog ? std::exp2(m_e * std::log2(x)) : std::pow(x, m_e);
+    }
     /// x^n by binary powering (x^0 = 1)
     static Real power(Real x, int n) {
         Real result = 1, base = x;
@@ -925,6 +929,8 @@ int firstEndT(const Ray& ray, const Shape& shape, Real tMin, Real tMax, const En
 }
 
 }  // namespace
+
+bool superellipsoidIsConvex(Real e1, Real e2) { return SuperellipsoidF(e1, e2).convex(); }
 
 int superellipsoidFirstEnd(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
                            const EndWindows& windows, Real& t, bool& entering) {

@@ -581,12 +581,15 @@ ShapeStats runSq(const char* name, int seed, int nRays, Make&& make, Test&& test
 
 }  // namespace
 
-TEST_CASE("Superellipsoid against a long double interval reference", "[raymarch][superquadric]") {
-    const int n = 100000;
-    ShapeStats st = runSq(
-        "superellipsoid", 71, n,
-        [](Rng& g, double& scale, std::vector<double>& params) {
-            double e1 = g.logUniform(0.25, 2.5), e2 = g.logUniform(0.25, 2.5);
+/// runSq on the superellipsoid traced by intersectSuperellipsoid, its exponents drawn by
+/// @p pick(g, e1, e2).
+template <typename Pick>
+ShapeStats runSuperellipsoid(const char* name, int seed, int n, Pick&& pick) {
+    return runSq(
+        name, seed, n,
+        [&](Rng& g, double& scale, std::vector<double>& params) {
+            double e1 = 0, e2 = 0;
+            pick(g, e1, e2);
             params = {e1, e2};
             scale = 1;
             return superellipsoidRef(e1, e2);
@@ -594,6 +597,14 @@ TEST_CASE("Superellipsoid against a long double interval reference", "[raymarch]
         [](const Ray& r, const std::vector<double>& p, ShapeHit& h) {
             return intersectSuperellipsoid(r, p[0], p[1], 0, kInfinity, h);
         });
+}
+
+TEST_CASE("Superellipsoid against a long double interval reference", "[raymarch][superquadric]") {
+    const int n = 100000;
+    ShapeStats st = runSuperellipsoid("superellipsoid", 71, n, [](Rng& g, double& e1, double& e2) {
+        e1 = g.logUniform(0.25, 2.5);
+        e2 = g.logUniform(0.25, 2.5);
+    });
     checkShapeStats(st, n / 10);
 }
 
@@ -604,16 +615,10 @@ TEST_CASE("Superellipsoid with exponents evaluated by multiplications",
           "[raymarch][superquadric]") {
     const int n = 50000;
     const double es[] = {0.25, 0.4, 0.5, 0.8, 1, 1.6, 2, 4, 8};
-    ShapeStats st = runSq(
-        "superellipsoid k/4", 74, n,
-        [&](Rng& g, double& scale, std::vector<double>& params) {
-            double e1 = es[g.integer(0, 8)], e2 = es[g.integer(0, 8)];
-            params = {e1, e2};
-            scale = 1;
-            return superellipsoidRef(e1, e2);
-        },
-        [](const Ray& r, const std::vector<double>& p, ShapeHit& h) {
-            return intersectSuperellipsoid(r, p[0], p[1], 0, kInfinity, h);
+    ShapeStats st =
+        runSuperellipsoid("superellipsoid k/4", 74, n, [&](Rng& g, double& e1, double& e2) {
+            e1 = es[g.integer(0, 8)];
+            e2 = es[g.integer(0, 8)];
         });
     checkShapeStats(st, n / 10);
 }
@@ -624,18 +629,11 @@ TEST_CASE("Superellipsoid with exponents evaluated by multiplications",
 TEST_CASE("Superellipsoid with concave exponents against a long double reference",
           "[raymarch][superquadric]") {
     const int n = 50000;
-    ShapeStats st = runSq(
-        "superellipsoid concave", 75, n,
-        [&](Rng& g, double& scale, std::vector<double>& params) {
-            double e2 = g.chance(0.2) ? 2.0 : g.logUniform(2, 8);
-            double e1 = g.chance(0.2) ? e2 : g.logUniform(e2, 8);
+    ShapeStats st =
+        runSuperellipsoid("superellipsoid concave", 75, n, [](Rng& g, double& e1, double& e2) {
+            e2 = g.chance(0.2) ? 2.0 : g.logUniform(2, 8);
+            e1 = g.chance(0.2) ? e2 : g.logUniform(e2, 8);
             if (g.chance(0.2)) e1 = e2 = 2.5;
-            params = {e1, e2};
-            scale = 1;
-            return superellipsoidRef(e1, e2);
-        },
-        [](const Ray& r, const std::vector<double>& p, ShapeHit& h) {
-            return intersectSuperellipsoid(r, p[0], p[1], 0, kInfinity, h);
         });
     checkShapeStats(st, n / 10);
 }

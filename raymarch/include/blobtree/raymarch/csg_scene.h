@@ -149,6 +149,8 @@ class CsgTracer {
     /// The shape node of a plan that is one shape, at the root or under the root's transform
     /// (traced without the walk); 0x7fffffff otherwise.
     std::uint32_t m_leaf = 0x7fffffffu;
+    /// That shape has a first-hit search (shapeHasFirstEnd) for Closest and Any queries.
+    bool m_leafFirstEnd = false;
 };
 
 }  // namespace blobtree

@@ -34,6 +34,8 @@ struct EndWindows {
 /// shapeIntervals answers then.
 int shapeFirstEnd(const Ray& ray, const ImplicitShape& shape, Real tMin, Real tMax,
                   const EndWindows& windows, Real& t, bool& entering);
+/// False where shapeFirstEnd always returns -1 for @p shape (so that callers skip it).
+bool shapeHasFirstEnd(const ImplicitShape& shape);
 
 /// F and grad F at @p p (for the normal at a hit): ImplicitShape::valueAndGradient, or the
 /// same function by a cheaper evaluation where one exists (the superellipsoid's).

@@ -77,6 +77,8 @@ void superellipsoidIntervals(const Ray& ray, Real e1, Real e2, Real tMin, Real t
 /// interval's start is accepted, its end is not refined. @return 1 with @p t and @p entering
 /// (the end starts the interval), 0 if no end is accepted, -1 where F is not convex or its
 /// values are not finite on the chord: superellipsoidIntervals answers then.
+/// True if F is convex (e1, e2 <= 2), where superellipsoidFirstEnd applies.
+bool superellipsoidIsConvex(Real e1, Real e2);
 int superellipsoidFirstEnd(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
                            const EndWindows& windows, Real& t, bool& entering);
 /// F and grad F at @p p by the ray tests' own arithmetic (their exponents by multiplications
