@@ -125,7 +125,11 @@ class CsgBuilder {
         node.payload = std::uint32_t(m_s.m_shapes.size());
         m_s.m_shapes.push_back(shape);
         setBox(node, shape.bounds());
-        if (shape.type == ShapeType::Sphere || shape.type == ShapeType::Cube) node.cull = false;
+        // Their own tests reject as early: a sphere's and a cube's are as cheap as the box's,
+        // a torus's tests its bounding sphere, its slab |z| <= r and its hole first
+        if (shape.type == ShapeType::Sphere || shape.type == ShapeType::Cube ||
+            shape.type == ShapeType::Torus)
+            node.cull = false;
         return add(node);
     }
 
@@ -431,6 +435,8 @@ CsgTracer::CsgTracer(std::shared_ptr<const CsgScene> scene, const IntersectOptio
     else if (root.kind == CsgScene::Kind::Transform &&
              m_scene->nodes()[m_scene->childList()[root.first]].kind == CsgScene::Kind::Shape)
         m_leaf = m_scene->childList()[root.first];
+    m_leafFirstEnd =
+        m_leaf != kNone && shapeHasFirstEnd(m_scene->shapes()[m_scene->nodes()[m_leaf].payload]);
 }
 
 CsgTracer::~CsgTracer() = default;
@@ -715,10 +721,20 @@ bool CsgTracer::trace(const Ray& ray, const RaySlabData& slab, Real lo, Real hi,
             hi = b1;
         }
         ++m_shapeTests;
-        s.plain.clear();
-        shapeIntervals(local, m_scene->shapes()[n.payload], lo, hi, s.plain);
         const ClipEnds clipped(lo, hi);
         const Surface sf{frame, n.payload, 0};
+        if (query != Query::All && m_leafFirstEnd) {
+            // The first end the loop below would take, where the shape can skip the rest
+            const EndWindows windows{std::max(tMin, clipped.lo), tMax, tMin,
+                                     std::min(tMax, clipped.hi)};
+            Real t = 0;
+            bool entering = false;
+            int first =
+                shapeFirstEnd(local, m_scene->shapes()[n.payload], lo, hi, windows, t, entering);
+            if (first >= 0) return first == 1 && take(t, sf, false, entering);
+        }
+        s.plain.clear();
+        shapeIntervals(local, m_scene->shapes()[n.payload], lo, hi, s.plain);
         for (const RayInterval& iv : s.plain) {
             for (int e = 0; e < 2; ++e) {
                 Real t = e == 0 ? iv.t0 : iv.t1;

@@ -62,16 +62,23 @@ inline Real powLess1(Real x, Real xe, Real e) {
 /// roots and multiplications: x^e = x^q s^r with q = floor(e), s = x^(1/4), r = 4 (e - q),
 /// x^q by binary powering, x^(1/2) and x^(1/4) by sqrt. That is used only where its relative
 /// error bound (counted at construction in units of u, as below) is at most kMaxUlps, a few
-/// times std::pow's; other exponents use std::pow. The exponents 2 / e of typical
-/// superellipsoids (e = 2, 1, 0.5, 0.4, 0.25: 1, 2, 4, 5, 8; e = 1.6, 0.8: 1.25, 2.5) all
-/// take the multiplications, at a tenth of pow's cost.
+/// times std::pow's. The exponents 2 / e of typical superellipsoids (e = 2, 1, 0.5, 0.4, 0.25:
+/// 1, 2, 4, 5, 8; e = 1.6, 0.8: 1.25, 2.5) all take the multiplications, at a tenth of pow's
+/// cost. Other exponents up to kMaxLogExponent by exp2(e log2 x), two thirds of pow's
+/// instructions. With log2 and exp2 within an ulp (2 u), y = e log2 x is within 3 u relative
+/// and 2^y then within (3 |y| ln 2 + 2) u = (3 e |ln x| + 2) u relative: for x <= 1, as near
+/// the surface (where every term of F is at most 1), that is below (3 / e_nat + 2) u ~ 3.1 u
+/// of 1 in absolute terms (x^e e |ln x| <= 1 / e_nat, e_nat = 2.718...), as pow's own error
+/// of 2 u is in those terms; for x <= 2 (the sum |x|^a2 + |y|^a2 in the box) below
+/// (2.1 e + 2) u relative. Larger exponents use std::pow.
 /// Error counts: a product adds the errors of its factors and one rounding; sqrt halves its
 /// argument's error and adds a half (it is correctly rounded).
 class FixedPow {
   public:
     static constexpr Real kMaxUlps = 8;
+    static constexpr Real kMaxLogExponent = 16;
 
-    explicit FixedPow(Real e) : m_e(e) {
+    explicit FixedPow(Real e) : m_e(e), m_viaLog(e > 0 && e <= kMaxLogExponent) {
         Real k = 4 * e;
         if (!(k >= 0 && k <= 256 && k == std::floor(k))) return;
         int ki = int(k);
@@ -85,8 +92,8 @@ class FixedPow {
         }
         m_fast = err <= kMaxUlps;
     }
-    Real operator()(Real x) const {
-        if (!m_fast) return std::pow(x, m_e);
+    [[gnu::always_inline]] Real operator()(Real x) const {
+        if (!m_fast) return general(x);
         Real y = power(x, m_q);
         if (m_r == 0) return y;
         Real h = std::sqrt(x);
@@ -96,6 +103,10 @@ class FixedPow {
     }
 
   private:
+    /// Exponents off the multiplications
+    Real general(Real x) const {
+        return m_viaLog ? std::exp2(m_e * std::log2(x)) : std::pow(x, m_e);
+    }
     /// x^n by binary powering (x^0 = 1)
     static Real power(Real x, int n) {
         Real result = 1, base = x;
@@ -126,6 +137,7 @@ class FixedPow {
     }
 
     Real m_e;
+    bool m_viaLog;  ///< not m_fast: exp2(e log2 x)
     int m_q = 0, m_r = 0;
     bool m_fast = false;
 };
@@ -197,6 +209,11 @@ struct SuperellipsoidF {
     /// F is convex for e1, e2 <= 2: N = (|x|^a2 + |y|^a2)^(1/a2) is a norm for a2 >= 1, and
     /// F = N^a1 + |z|^a1 - 1 is a sum of convex functions for a1 >= 1.
     bool convex() const { return a1 >= 1 && a2 >= 1; }
+    static constexpr bool kMayBeConcave = true;
+    /// F is concave wherever x, y and z keep their signs for e1 >= e2 >= 2: |x|^a2 and
+    /// |y|^a2 are concave in (|x|, |y|) for a2 <= 1, so is their sum S, and S^beta for
+    /// beta = a1 / a2 <= 1 (concave and nondecreasing of concave), and |z|^a1 for a1 <= 1.
+    bool concave() const { return a1 <= 1 && a2 <= 1 && beta <= 1; }
     int planes(Vec3* n) const {
         n[0] = Vec3(1, 0, 0);
         n[1] = Vec3(0, 1, 0);
@@ -251,6 +268,7 @@ struct SupertoroidF {
 
     SupertoroidF(Real R, Real r, Real e1, Real e2) : major(R), minor(r), a1(2 / e1), a2(2 / e2) {}
     static constexpr bool kMayBeConvex = false;  // the hole
+    static constexpr bool kMayBeConcave = false;
     AABB box() const {
         Real ext = major + minor;
         return AABB(Vec3(-ext, -ext, -minor), Vec3(ext, ext, minor));
@@ -330,6 +348,7 @@ struct RatioquadricF {
 
     explicit RatioquadricF(const Vec3& e) : p{e.x(), e.y(), e.z()} {}
     static constexpr bool kMayBeConvex = false;  // g_p(x^2) saturates for p < 1
+    static constexpr bool kMayBeConcave = false;
     AABB box() const { return AABB(Vec3::Constant(-1), Vec3::Constant(1)); }
     int planes(Vec3* n) const {
         n[0] = Vec3(1, 0, 0);
@@ -472,7 +491,8 @@ Real convexRoot(Real x, Real fx, Real dfx, Real m, Real fm, FD&& fd) {
 /// The result: in[0] < in[1] (or in[0] == in[1] only where both are crossings), with startIn
 /// (endIn) set when the chord starts (ends) inside, in[0] = L (in[1] = R) then; an entry
 /// crossing is in[0] > L, or in[0] = L on the box entry. With @p firstOnly the exit is not
-/// refined once the entry crossing passes @p accept (in[1] is then NaN).
+/// refined once the entry crossing passes @p accept and lies before a point found inside
+/// (in[1] is then NaN, and in[1] > in[0] is known).
 struct ConvexSpan {
     enum class Status { Fallback, Empty, Span } status = Status::Empty;
     Real in[2] = {0, 0};
@@ -527,7 +547,8 @@ ConvexSpan convexSpan(const Chord& ch, const Shape& shape, Real minWidth, bool f
             if (fm < 0) {
                 span.status = ConvexSpan::Status::Span;
                 span.in[0] = convexRoot(l, fl, dl, m, fm, fd);
-                bool entryTaken = firstOnly && accept(span.in[0]);
+                // (in[0] < m makes in[1] >= m > in[0] without computing it)
+                bool entryTaken = firstOnly && span.in[0] < m && accept(span.in[0]);
                 span.in[1] = entryTaken ? nan : convexRoot(r, fr, dr, m, fm, fd);
                 break;
             }
@@ -552,6 +573,143 @@ ConvexSpan convexSpan(const Chord& ch, const Shape& shape, Real minWidth, bool f
     }
     if (!finite) span.status = ConvexSpan::Status::Fallback;
     return span;
+}
+
+/// The crossings s (ascending) of a chord of a shape whose F is concave wherever x, y and z
+/// keep their signs (concave()), found without the general engine. The chord is cut at the
+/// planes x = 0, y = 0, z = 0 only; on each piece f(s) = F(o + s d) is concave, so {f >= 0}
+/// (the outside) is one interval and the piece holds at most two crossings:
+/// - f < 0 at one end and f >= 0 at the other: one crossing (refineRoot on the piece, from the
+///   Newton step at the end inside, which for a concave f lands between that end and the root).
+/// - f >= 0 at both ends: f >= 0 on the piece (a concave f lies above its chord), none.
+/// - f < 0 at both ends: the tangents at the ends bound f from above (Kelley's cutting planes
+///   as in convexSpan, mirrored). Where they meet, their common value v* is the largest value
+///   that bound allows: v* below minus the rounding of f and f' proves the piece is inside.
+///   Otherwise f(s*) >= 0 is a point outside, with one crossing on each side; else s* replaces
+///   the end on its side of the maximum (by the sign of f'(s*)) and the tangents are drawn
+///   again (a midpoint where the bracket has not halved in three steps). f' <= 0 at the left
+///   end, or f' >= 0 at the right one, also proves the piece inside. The search ends without a
+///   crossing when the piece narrows to the grazing width (minWidth) of the general engine.
+/// An end of a piece at a cut has no tangent (there f' is infinite for an exponent below 1, or
+/// its sign is that of the neighbouring piece); nor has an end whose coordinates do not all
+/// have the piece's signs (rounding next to a plane). A missing tangent bounds nothing: with
+/// one tangent the bound is that line's value at the other end, with none the piece is halved.
+/// As in the general engine, a negative F at the box entry (exit) is a crossing there.
+/// With @p firstOnly the pieces after the first whose crossings pass @p accept are skipped.
+/// @return false (and @p out undefined) where a value or an interior point's derivative is
+/// not finite, or an interior point falls on the wrong side of a plane: the general engine
+/// takes the chord then.
+template <typename Shape, typename Accept>
+bool concaveCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Accept&& accept,
+                      RayCrossings& out) {
+    const Vec3& o = ch.o;
+    const Vec3& d = ch.d;
+    auto FD = [&](Real s, Real& f, Real& df) { shape.valueAndDerivative(o + s * d, d, f, df); };
+    // f and f' at s; true if f' is a tangent's slope on the piece of signs @p sign
+    auto sample = [&](Real s, const Real* sign, Real& f, Real& df) {
+        Vec3 p = o + s * d;
+        shape.valueAndDerivative(p, d, f, df);
+        if (!std::isfinite(df)) return false;
+        for (int i = 0; i < 3; ++i)
+            if (!(p[i] * sign[i] > 0)) return false;
+        return true;
+    };
+    Real cuts[5];
+    int nc = 0;
+    cuts[nc++] = ch.sLo;
+    for (int i = 0; i < 3; ++i) {
+        if (d[i] == 0) continue;
+        Real s = -o[i] / d[i];
+        if (s > ch.sLo && s < ch.sHi) cuts[nc++] = s;
+    }
+    cuts[nc++] = ch.sHi;
+    for (int i = 1; i < nc; ++i)
+        for (int j = i; j > 0 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
+    Real fc[5];
+    for (int k = 0; k < nc; ++k) fc[k] = shape.value(o + cuts[k] * d);
+    for (int k = 0; k < nc; ++k)
+        if (!std::isfinite(fc[k])) return false;
+    out.clear();
+    if (ch.startsOnBox && fc[0] < 0) out.push_back(ch.sLo);
+    auto accepted = [&] {
+        for (Real s : out)
+            if (accept(s)) return true;
+        return false;
+    };
+    for (int k = 0; k + 1 < nc && !(firstOnly && accepted()); ++k) {
+        Real l = cuts[k], r = cuts[k + 1];
+        if (!(r > l)) continue;
+        Real fl = fc[k], fr = fc[k + 1];
+        bool inL = fl < 0, inR = fr < 0;
+        if (!inL && !inR) continue;
+        Vec3 pm = o + (0.5 * l + 0.5 * r) * d;
+        Real sign[3];
+        for (int i = 0; i < 3; ++i) sign[i] = pm[i] >= 0 ? 1 : -1;
+        // Tangents at the chord's ends only (see above)
+        Real dl = 0, dr = 0;
+        bool tl = k == 0 && sample(l, sign, fl, dl);
+        bool tr = k + 2 == nc && sample(r, sign, fr, dr);
+        if (inL != inR) {
+            Real start = std::numeric_limits<Real>::quiet_NaN();
+            if (inL && tl && dl > 0) start = l - fl / dl;
+            if (inR && tr && dr < 0) start = r - fr / dr;
+            out.push_back(refineRoot(l, r, fl, fr, FD, 0, start));
+            continue;
+        }
+        Real width = r - l;
+        int sinceHalving = 0;
+        for (int it = 0; it < 200; ++it) {
+            if (!(r - l > ch.minWidth) || (tl && !(dl > 0)) || (tr && !(dr < 0))) break;
+            Real m = 0.5 * (l + r), vStar = kInfinity, slopes = 0;
+            if (tl && tr) {
+                // The tangents at l and r meet at l + x
+                Real x = (fr - fl - dr * (r - l)) / (dl - dr);
+                vStar = fl + dl * x;
+                if (l + x > l && l + x < r && sinceHalving < 3) m = l + x;
+                slopes = dl - dr;
+            } else if (tl) {
+                vStar = fl + dl * (r - l);
+                slopes = dl;
+            } else if (tr) {
+                vStar = fr - dr * (r - l);
+                slopes = -dr;
+            }
+            // Rounding of f (its terms are at most |f| + 2 in magnitude) and of f' (relative)
+            Real err =
+                gamma(32) * (std::fabs(fl) + std::fabs(fr) + 4) + gamma(16) * slopes * (r - l);
+            if (vStar < -err) break;
+            Real fm = 0, dm = 0;
+            bool tm = sample(m, sign, fm, dm);
+            if (!std::isfinite(fm)) return false;
+            if (fm >= 0) {
+                out.push_back(refineRoot(l, m, fl, fm, FD, 0));
+                out.push_back(refineRoot(m, r, fm, fr, FD, 0));
+                break;
+            }
+            if (!tm) return false;
+            if (dm > 0) {
+                l = m;
+                fl = fm;
+                dl = dm;
+                tl = true;
+            } else if (dm < 0) {
+                r = m;
+                fr = fm;
+                dr = dm;
+                tr = true;
+            } else {
+                break;  // the maximum, f < 0 there
+            }
+            if (r - l <= 0.5 * width) {
+                width = r - l;
+                sinceHalving = 0;
+            } else {
+                ++sinceHalving;
+            }
+        }
+    }
+    if (!(firstOnly && accepted()) && ch.endsOnBox && fc[nc - 1] < 0) out.push_back(ch.sHi);
+    return true;
 }
 
 /// Crossings s (ascending) of the chord. With @p firstOnly, stops at the first crossing whose
@@ -588,6 +746,20 @@ void chordCrossings(const Chord& ch, const Shape& shape, bool firstOnly, Real tM
                 // it ends inside off the box
                 if ((!span.startIn || ch.startsOnBox) && report(span.in[0])) return;
                 if ((!span.endIn || ch.endsOnBox) && !std::isnan(span.in[1])) report(span.in[1]);
+                return;
+            }
+        }
+    }
+    if constexpr (Shape::kMayBeConcave) {
+        if (shape.concave()) {
+            auto accept = [&](Real x) {
+                Real t = ch.tEnter + x;
+                return t > tMin && t < tMax;
+            };
+            RayCrossings found;
+            if (concaveCrossings(ch, shape, firstOnly, accept, found)) {
+                for (Real x : found)
+                    if (report(x)) return;
                 return;
             }
         }
@@ -724,7 +896,46 @@ void intervalsT(const Ray& ray, const Shape& shape, Real tMin, Real tMax, RayInt
                                  out);
 }
 
+/// The first end of intervalsT's interval, for a convex F, that the windows accept (see
+/// superellipsoidFirstEnd); the exit is not refined when the entry is accepted.
+template <typename Shape>
+int firstEndT(const Ray& ray, const Shape& shape, Real tMin, Real tMax, const EndWindows& w,
+              Real& t, bool& entering) {
+    if (!shape.convex()) return -1;
+    Chord ch = makeChord(ray, shape, tMin, tMax);
+    if (!ch.valid) return 0;
+    auto toT = [&](Real x) { return std::min(std::max(ch.tEnter + x, tMin), tMax); };
+    auto entryTaken = [&](Real x) {
+        Real t0 = toT(x);
+        return t0 > w.entryLo && t0 < w.entryHi;
+    };
+    ConvexSpan span = convexSpan(ch, shape, ch.minWidth, true, entryTaken);
+    if (span.status == ConvexSpan::Status::Fallback) return -1;
+    if (span.status == ConvexSpan::Status::Empty) return 0;
+    // in[1] is NaN only when in[1] > in[0] is known (convexSpan)
+    if (!std::isnan(span.in[1]) && !(span.in[1] > span.in[0])) return 0;
+    Real t0 = toT(span.in[0]);
+    if (t0 > w.entryLo) {
+        if (!(t0 < w.entryHi)) return 0;
+        t = t0;
+        entering = true;
+        return 1;
+    }
+    Real t1 = toT(span.in[1]);
+    if (!(t1 > w.exitLo && t1 < w.exitHi)) return 0;
+    t = t1;
+    entering = false;
+    return 1;
+}
+
 }  // namespace
+
+bool superellipsoidIsConvex(Real e1, Real e2) { return SuperellipsoidF(e1, e2).convex(); }
+
+int superellipsoidFirstEnd(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                           const EndWindows& windows, Real& t, bool& entering) {
+    return firstEndT(ray, SuperellipsoidF(e1, e2), tMin, tMax, windows, t, entering);
+}
 
 bool intersectSuperellipsoid(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
                              ShapeHit& hit) {

@@ -46,10 +46,19 @@
 /// one dimension), down to the same grazing width. Each crossing is refined by Newton's method
 /// from the end outside the solid, which for a convex F approaches the root monotonically.
 /// Exponents that are multiples of 1/4 (those of e = 2, 1, 0.5, 0.4, 0.25, 1.6, 0.8, ...) are
-/// evaluated by multiplications and square roots where that stays within 8 u, else by pow.
+/// evaluated by multiplications and square roots where that stays within 8 u, others up to 16
+/// by exp2(e log2 x) (within about 3 u of 1 where x <= 1), larger ones by pow.
+///
+/// The superellipsoid with e1 >= e2 >= 2 (the stars) has an F that is concave wherever x, y, z
+/// keep their signs (S = |x|^a2 + |y|^a2 is concave for a2 <= 1, S^beta for beta = e2 / e1
+/// <= 1, |z|^a1 for a1 <= 1). The chord is then cut at x = 0, y = 0, z = 0 only, and on each
+/// piece the tangents at its ends bound F from above (the convex path mirrored: one crossing
+/// for a sign change, else either a proof the piece is inside or a point outside with one
+/// crossing on each side), without the general engine's enclosures.
 
 #include <blobtree/raymarch/ray.h>
 #include <blobtree/raymarch/ray_intervals.h>
+#include <blobtree/raymarch/shape_intervals.h>
 #include <blobtree/raymarch/small_vector.h>
 
 namespace blobtree {
@@ -63,6 +72,15 @@ void superellipsoidCrossings(const Ray& ray, Real e1, Real e2, Real tMin, Real t
                              RayCrossings& out);
 void superellipsoidIntervals(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
                              RayIntervals& out);
+/// The first end of the intervals of superellipsoidIntervals(ray, e1, e2, tMin, tMax) that
+/// @p windows accepts (shape_intervals.h), the same value, for a convex F (e1, e2 <= 2); where an
+/// interval's start is accepted, its end is not refined. @return 1 with @p t and @p entering
+/// (the end starts the interval), 0 if no end is accepted, -1 where F is not convex or its
+/// values are not finite on the chord: superellipsoidIntervals answers then.
+/// True if F is convex (e1, e2 <= 2), where superellipsoidFirstEnd applies.
+bool superellipsoidIsConvex(Real e1, Real e2);
+int superellipsoidFirstEnd(const Ray& ray, Real e1, Real e2, Real tMin, Real tMax,
+                           const EndWindows& windows, Real& t, bool& entering);
 /// F and grad F at @p p by the ray tests' own arithmetic (their exponents by multiplications
 /// where possible; see above), a few times cheaper than ImplicitShape::valueAndGradient.
 /// @return false where that is not a finite, nonzero gradient (on an axis with a2 or a1 < 1,
