@@ -1,6 +1,6 @@
 // Micro-benchmark of the exact ray tests on the same random rays per shape:
 //   sphere: geometric vs algebraic; triangle: Moller-Trumbore vs Badouel vs watertight;
-//   torus: closed-form quartic vs Sturm vs Laguerre.
+//   torus: the factored quartic (the default) vs closed-form vs Sturm vs Laguerre.
 // For each: million rays per second (best of 5 passes over the ray set), the largest relative
 // t error against a __float128 reference, and the misses / false hits outside the grazing
 // margin 2^8 u (|o| + scale) of the tests. Prints a Markdown table.
@@ -246,7 +246,8 @@ int main() {
     }));
 
     std::vector<Case> toc = torusCases(50000);
-    for (auto m : {std::make_pair("torus closed form", QuarticMethod::ClosedForm),
+    for (auto m : {std::make_pair("torus factored (default)", QuarticMethod::Factored),
+                   std::make_pair("torus closed form", QuarticMethod::ClosedForm),
                    std::make_pair("torus Sturm", QuarticMethod::Sturm),
                    std::make_pair("torus Laguerre", QuarticMethod::Laguerre)}) {
         QuarticMethod method = m.second;
