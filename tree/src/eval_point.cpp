@@ -68,22 +68,9 @@ void gatherLeaves(const ProgramData& d, const Vec3* pts, std::size_t n, EvalScra
             // them overlaps it and is reached here, in depth-first order
             AABB box;
             for (std::size_t i = 0; i < n; ++i) box.extend(toFrame(t, g.frame, pts[i]));
-            std::uint32_t stack[64];
-            int sp = 0;
-            std::uint32_t k = 0;
-            for (;;) {
-                const Bvh::Node& node = g.bvh.nodes[k];
-                if (node.box.overlaps(box)) {
-                    if (node.count == 0) {
-                        stack[sp++] = node.first;
-                        k = k + 1;
-                        continue;
-                    }
-                    L.leaves.push_back(k);
-                }
-                if (sp == 0) break;
-                k = stack[--sp];
-            }
+            bvhWalkLeaves(
+                g.bvh, [&box](const AABB& b) { return b.overlaps(box); },
+                [&L](std::uint32_t leaf) { L.leaves.push_back(leaf); });
         }
         L.first.push_back(std::uint32_t(L.leaves.size()));
     }

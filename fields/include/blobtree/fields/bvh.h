@@ -32,9 +32,10 @@ struct Bvh {
     void forEachOverlapping(const AABB& b, F&& f) const;
 };
 
-/// Depth-first walk of the nodes whose box passes @p test, calling @p f on their items.
-template <typename Test, typename F>
-void bvhWalk(const Bvh& bvh, Test&& test, F&& f) {
+/// Depth-first walk of the nodes whose box passes @p test, calling @p leaf(index) on each
+/// such leaf node, in depth-first order.
+template <typename Test, typename Leaf>
+void bvhWalkLeaves(const Bvh& bvh, Test&& test, Leaf&& leaf) {
     if (bvh.nodes.empty()) return;
     std::uint32_t stack[64];
     int sp = 0;
@@ -43,7 +44,7 @@ void bvhWalk(const Bvh& bvh, Test&& test, F&& f) {
         const Bvh::Node& node = bvh.nodes[n];
         if (test(node.box)) {
             if (node.count > 0) {
-                for (std::uint32_t i = 0; i < node.count; ++i) f(bvh.items[node.first + i]);
+                leaf(n);
             } else {
                 stack[sp++] = node.first;
                 n = n + 1;
@@ -53,6 +54,15 @@ void bvhWalk(const Bvh& bvh, Test&& test, F&& f) {
         if (sp == 0) break;
         n = stack[--sp];
     }
+}
+
+/// Depth-first walk of the nodes whose box passes @p test, calling @p f on their items.
+template <typename Test, typename F>
+void bvhWalk(const Bvh& bvh, Test&& test, F&& f) {
+    bvhWalkLeaves(bvh, test, [&](std::uint32_t n) {
+        const Bvh::Node& node = bvh.nodes[n];
+        for (std::uint32_t i = 0; i < node.count; ++i) f(bvh.items[node.first + i]);
+    });
 }
 
 template <typename F>
