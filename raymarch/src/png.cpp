@@ -4,12 +4,14 @@
 #include <png.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <csetjmp>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace blobtree {
@@ -83,11 +85,38 @@ const Srgb8Table& srgb8Table() {
     return table;
 }
 
+/// Where libpng's writes go: the file, and the errno of the first write that failed.
+struct PngSink {
+    std::FILE* file;
+    int error = 0;
+};
+
+void pngWrite(png_structp png, png_bytep data, png_size_t size) {
+    PngSink* sink = static_cast<PngSink*>(png_get_io_ptr(png));
+    if (std::fwrite(data, 1, size, sink->file) != size) {
+        sink->error = errno != 0 ? errno : EIO;
+        png_error(png, "write error");
+    }
+}
+
+void pngFlush(png_structp png) {
+    PngSink* sink = static_cast<PngSink*>(png_get_io_ptr(png));
+    if (std::fflush(sink->file) != 0) {
+        sink->error = errno != 0 ? errno : EIO;
+        png_error(png, "write error");
+    }
+}
+
+/// libpng's errors end the encoding (by longjmp, to encode's setjmp) without a message on
+/// standard error: the caller reports them, in one line.
+void pngSilentError(png_structp png, png_const_charp) { png_longjmp(png, 1); }
+void pngSilentWarning(png_structp, png_const_charp) {}
+
 /// libpng reports errors by longjmp: keep the setjmp in a frame with no state to clobber.
-bool encode(png_structp png, png_infop info, FILE* f, const Image& image,
+bool encode(png_structp png, png_infop info, PngSink* sink, const Image& image,
             std::vector<unsigned char>& row) {
     if (setjmp(png_jmpbuf(png)) != 0) return false;
-    png_init_io(png, f);
+    png_set_write_fn(png, sink, pngWrite, pngFlush);
     png_set_IHDR(png, info, png_uint_32(image.width), png_uint_32(image.height), 8,
                  PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
                  PNG_FILTER_TYPE_DEFAULT);
@@ -112,12 +141,17 @@ unsigned char linearToSrgb8(float linear) { return srgb8Table().encode(linear); 
 
 void writePng(const Image& image, const std::string& path) {
     AtomicFile out(path);
-    std::FILE* f = out.stream();
+    PngSink sink{out.stream()};
     std::vector<unsigned char> row(std::size_t(image.width) * 3);
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+    png_structp png =
+        png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, pngSilentError, pngSilentWarning);
     png_infop info = png ? png_create_info_struct(png) : nullptr;
-    bool ok = png && info && encode(png, info, f, image, row);
+    bool ok = png && info && encode(png, info, &sink, image, row);
     png_destroy_write_struct(png ? &png : nullptr, info ? &info : nullptr);
+    if (sink.error != 0) {
+        std::string reason = std::strerror(sink.error);
+        throw IoError(path, "cannot write " + path + ": " + reason, reason);
+    }
     if (!ok) throw IoError(path, path + ": writing the PNG failed", "writing the PNG failed");
     out.commit();
 }
