@@ -22,7 +22,8 @@ struct VerifyCmdOptions {
     std::size_t rays = 4096;
     std::uint64_t seed = 1;
     int threads = 0;
-    bool quiet = true;
+    bool progress = false;
+    bool quiet = false;
 };
 
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
@@ -37,7 +38,7 @@ int runVerify(const VerifyCmdOptions& opt) {
     vo.rays = opt.rays;
     vo.seed = opt.seed;
     vo.threads = opt.threads;
-    ProgressReporter progress(opt.quiet);
+    ProgressReporter progress(opt.quiet || !opt.progress);
     VerifyReport r = verifyMesh(program, mesh, vo, progress.callback());
     nlohmann::json j;
     j["scene"] = opt.scene;
@@ -79,8 +80,9 @@ int runVerify(const VerifyCmdOptions& opt) {
                      {"importer_complex_faces", om.importerComplexFaces},
                      {"boundary_edges", om.boundaryEdges},
                      {"non_manifold_vertices", om.nonManifoldVertices}};
-    std::string text = j.dump(2) + "\n";
-    std::fwrite(text.data(), 1, text.size(), stdout);
+    OutputFile out("-");
+    out.write(j.dump(2) + "\n");
+    out.commit();
     return kExitOk;
 }
 
@@ -98,7 +100,8 @@ void addVerifyCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     sub->add_option("--rays", opt->rays, "Rays traced against both (default 4096)");
     sub->add_option("--seed", opt->seed, "Seed of the rays");
     sub->add_option("--threads", opt->threads, "Threads (default 0: all cores)");
-    sub->add_flag("!--progress", opt->quiet, "Show progress on standard error");
+    sub->add_flag("--progress", opt->progress, "Show progress on standard error");
+    sub->add_flag("--quiet,-q", opt->quiet, "No progress on standard error (the default)");
     commands.push_back(Subcommand{sub, [opt] { return runVerify(*opt); }});
 }
 
