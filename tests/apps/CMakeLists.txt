@@ -1,9 +1,10 @@
 # Tests of the blobtree command line: they run the built executable.
 if(TARGET blobtree)
-    blobtree_add_test(apps SOURCES test_cli.cpp test_plugins.cpp test_progress.cpp
+    blobtree_add_test(apps SOURCES test_cli.cpp test_faults.cpp test_plugins.cpp test_progress.cpp
                       ${PROJECT_SOURCE_DIR}/apps/progress.cpp
                       DEPS blobtree::scene blobtree::polygonize)
     add_dependencies(test_apps blobtree)
+    target_link_libraries(test_apps PRIVATE util)  # openpty
     target_compile_definitions(test_apps PRIVATE
         BLOBTREE_EXE="$<TARGET_FILE:blobtree>"
         BLOBTREE_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
