@@ -1,3 +1,4 @@
+#include <blobtree/io/atomic_streambuf.h>
 #include <blobtree/io/file.h>
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -165,6 +166,54 @@ void AtomicFile::commit() {
     if (st.st_size == 0 && !m_options.allowEmpty) fail("the writer produced no data");
     if (std::rename(m_tmp.c_str(), m_path.c_str()) != 0) fail(errnoText(errno));
     m_done = true;
+}
+
+AtomicFileBuf::AtomicFileBuf(AtomicFile& file) : m_file(file), m_stream(file.stream()) {}
+
+bool AtomicFileBuf::put(const char* s, std::size_t n) {
+    if (m_error == 0 && std::fwrite(s, 1, n, m_stream) != n) m_error = errno != 0 ? errno : EIO;
+    return m_error == 0;
+}
+
+AtomicFileBuf::pos_type AtomicFileBuf::failed(int err) {
+    if (m_error == 0) m_error = err != 0 ? err : EIO;
+    return pos_type(off_type(-1));
+}
+
+AtomicFileBuf::int_type AtomicFileBuf::overflow(int_type c) {
+    if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
+    char ch = traits_type::to_char_type(c);
+    return put(&ch, 1) ? c : traits_type::eof();
+}
+
+std::streamsize AtomicFileBuf::xsputn(const char* s, std::streamsize n) {
+    return n <= 0 || put(s, static_cast<std::size_t>(n)) ? n : 0;
+}
+
+AtomicFileBuf::pos_type AtomicFileBuf::seekoff(off_type off, std::ios_base::seekdir dir,
+                                               std::ios_base::openmode) {
+    if (m_error != 0) return pos_type(off_type(-1));
+    int whence = dir == std::ios_base::beg   ? SEEK_SET
+                 : dir == std::ios_base::cur ? SEEK_CUR
+                                             : SEEK_END;
+    if (::fseeko(m_stream, off, whence) != 0) return failed(errno);
+    off_t at = ::ftello(m_stream);
+    return at < 0 ? failed(errno) : pos_type(off_type(at));
+}
+
+AtomicFileBuf::pos_type AtomicFileBuf::seekpos(pos_type pos, std::ios_base::openmode mode) {
+    return seekoff(off_type(pos), std::ios_base::beg, mode);
+}
+
+int AtomicFileBuf::sync() {
+    if (m_error == 0 && std::fflush(m_stream) != 0) m_error = errno != 0 ? errno : EIO;
+    return m_error == 0 ? 0 : -1;
+}
+
+void AtomicFileBuf::check(std::ostream& os, const std::string& writerFailed) {
+    os.flush();
+    if (m_error != 0) throwWriteError(m_file.path(), errnoText(m_error));
+    if (!os) throwWriteError(m_file.path(), writerFailed);
 }
 
 void writeFileAtomically(const std::string& path, std::string_view data) {

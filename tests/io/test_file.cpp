@@ -1,6 +1,8 @@
 // The io module: AtomicFile (unique temporary names, nothing half written, concurrent writers
-// of one path, failures that leave nothing behind) and readFile / readStream.
+// of one path, failures that leave nothing behind), AtomicFileBuf (a std::ostream over it) and
+// readFile / readStream.
 
+#include <blobtree/io/atomic_streambuf.h>
 #include <blobtree/io/file.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -296,4 +298,65 @@ TEST_CASE("io: readFile reads whole files within a limit and names the path", "[
     std::rewind(f);
     CHECK(readStream(f, "<stdin>", text.size()) == text);
     std::fclose(f);
+}
+
+TEST_CASE("io: AtomicFileBuf writes and seeks like a file stream and reports a failed write",
+          "[io]") {
+    TempDir dir;
+    std::string target = dir.file("s.bin");
+    // Written with a placeholder patched by a seek back, as archive writers do
+    std::string body;
+    for (int i = 0; i < 20000; ++i) body += std::to_string(i) + (i % 7 ? ',' : '\n');
+    {
+        AtomicFile f(target);
+        AtomicFileBuf buf(f);
+        std::ostream os(&buf);
+        os << "HEADER:00000000\n";
+        std::streampos end = os.tellp();
+        CHECK(end == std::streampos(16));
+        os.write(body.data(), std::streamsize(body.size()));
+        os.put('!');
+        std::streampos total = os.tellp();
+        os.seekp(7);
+        os << "12345678";
+        os.seekp(total);
+        os << "end";
+        buf.check(os);
+        CHECK(buf.error() == 0);
+        f.commit();
+    }
+    CHECK(contents(target) == "HEADER:12345678\n" + body + "!end");
+
+    // Past the file size limit: EFBIG is kept and named; nothing is committed, the old file
+    // stays
+    writePlain(target, "old");
+    {
+        FileSizeLimit limit(4096);
+        std::string e = ioErrorOf([&] {
+            AtomicFile f(target);
+            AtomicFileBuf buf(f);
+            std::ostream os(&buf);
+            os.write(body.data(), std::streamsize(body.size()));
+            os.seekp(0);
+            os << "late";
+            CHECK(buf.error() == EFBIG);
+            buf.check(os);
+            f.commit();
+        });
+        CHECK(e == "cannot write " + target + ": " + std::strerror(EFBIG));
+    }
+    CHECK(contents(target) == "old");
+    CHECK(dir.entries() == std::vector<std::string>{"s.bin"});
+
+    // A stream put in a failed state by its writer without a write error
+    std::string e = ioErrorOf([&] {
+        AtomicFile f(target);
+        AtomicFileBuf buf(f);
+        std::ostream os(&buf);
+        os.setstate(std::ios_base::failbit);
+        buf.check(os, "the encoder failed");
+        f.commit();
+    });
+    CHECK(e == "cannot write " + target + ": the encoder failed");
+    CHECK(contents(target) == "old");
 }

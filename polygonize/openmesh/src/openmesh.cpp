@@ -1,5 +1,6 @@
 // The OpenMesh adapter: OpenMesh headers are included here (and in trimesh.h) only.
 
+#include <blobtree/io/atomic_streambuf.h>
 #include <blobtree/polygonize/atomic_file.h>
 #include <blobtree/polygonize/errors.h>
 #include <blobtree/polygonize/openmesh/trimesh.h>
@@ -8,6 +9,8 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <ostream>
+#include <string>
 
 namespace blobtree {
 
@@ -138,11 +141,18 @@ void writeMesh(const IndexedMesh& mesh, const std::string& path, const MeshWrite
         tm.update_face_normals();
         opt += OpenMesh::IO::Options::FaceNormal;
     }
-    AtomicFile out(path, AtomicFileOptions{/*keepExtension=*/true});
+    // Through a stream over the AtomicFile: OpenMesh's writers by file name do not check their
+    // stream, so a file cut short (a full disk, the file size limit) would pass
+    AtomicFile out(path);
+    AtomicFileBuf buffer(out);
+    std::ostream os(&buffer);
     QuietOpenMesh quiet;
-    if (!OpenMesh::IO::write_mesh(tm, out.temporaryPath(), opt, options.precision))
-        throw IoError(path, "cannot write '" + path + "': OpenMesh's " + meshFormatName(format) +
-                                " writer failed");
+    std::string failed = "OpenMesh's " + std::string(meshFormatName(format)) + " writer failed";
+    if (!OpenMesh::IO::write_mesh(tm, os, "." + std::string(meshFormatName(format)), opt,
+                                  options.precision)) {
+        if (buffer.error() == 0) throw IoError(path, "cannot write '" + path + "': " + failed);
+    }
+    buffer.check(os, failed);
     out.commit();
     if (report) *report = rep;
 }

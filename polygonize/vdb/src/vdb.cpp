@@ -1,5 +1,6 @@
 // The OpenVDB adapter: every OpenVDB header is included here only (they compile slowly).
 
+#include <blobtree/io/atomic_streambuf.h>
 #include <blobtree/polygonize/atomic_file.h>
 #include <blobtree/polygonize/errors.h>
 #include <blobtree/polygonize/vdb/grid.h>
@@ -14,13 +15,10 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstring>
 #include <mutex>
-#include <streambuf>
+#include <ostream>
 
 namespace blobtree {
 
@@ -35,54 +33,6 @@ bool readMeta(const openvdb::GridBase& g, const char* name, T& out) {
     out = T(m->value());
     return true;
 }
-
-/// A seekable std::streambuf over an open FILE that keeps the errno of its first failed
-/// write, seek or flush (std::ostream reports only that something failed).
-class FileStreamBuf : public std::streambuf {
-  public:
-    explicit FileStreamBuf(std::FILE* f) : m_file(f) {}
-    /// The errno of the first failure, 0 if none.
-    int error() const { return m_error; }
-
-  protected:
-    int_type overflow(int_type c) override {
-        if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
-        char ch = traits_type::to_char_type(c);
-        return put(&ch, 1) ? c : traits_type::eof();
-    }
-    std::streamsize xsputn(const char* s, std::streamsize n) override {
-        return put(s, static_cast<std::size_t>(n)) ? n : 0;
-    }
-    pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override {
-        int whence = dir == std::ios_base::beg   ? SEEK_SET
-                     : dir == std::ios_base::cur ? SEEK_CUR
-                                                 : SEEK_END;
-        if (m_error != 0 || ::fseeko(m_file, off, whence) != 0) return failed();
-        off_t at = ::ftello(m_file);
-        return at < 0 ? failed() : pos_type(off_type(at));
-    }
-    pos_type seekpos(pos_type pos, std::ios_base::openmode mode) override {
-        return seekoff(off_type(pos), std::ios_base::beg, mode);
-    }
-    int sync() override {
-        if (m_error == 0 && std::fflush(m_file) != 0) keep(errno);
-        return m_error == 0 ? 0 : -1;
-    }
-
-  private:
-    bool put(const char* s, std::size_t n) {
-        if (m_error == 0 && std::fwrite(s, 1, n, m_file) != n) keep(errno);
-        return m_error == 0;
-    }
-    void keep(int err) { m_error = err != 0 ? err : EIO; }
-    pos_type failed() {
-        if (m_error == 0) keep(errno);
-        return pos_type(off_type(-1));
-    }
-
-    std::FILE* m_file;
-    int m_error = 0;
-};
 
 /// OpenVDB's archive writer as io::File uses it (a seekable stream: the file records each
 /// grid's offset, for delayed loading), on any std::ostream. io::File::write opens the file by
@@ -213,7 +163,7 @@ SampledGrid fromFloatGrid(const openvdb::FloatGrid& g) {
 
 void writeVdb(const SampledGrid& grid, const std::string& path, const std::string& gridName) {
     AtomicFile out(path);
-    FileStreamBuf buffer(out.stream());
+    AtomicFileBuf buffer(out);
     std::ostream os(&buffer);
     try {
         openvdb::FloatGrid::Ptr g = toFloatGrid(grid, gridName);
@@ -222,11 +172,7 @@ void writeVdb(const SampledGrid& grid, const std::string& path, const std::strin
     } catch (const openvdb::Exception& e) {
         if (buffer.error() == 0) throw IoError(path, "cannot write '" + path + "': " + e.what());
     }
-    os.flush();
-    if (buffer.error() != 0 || !os) {
-        std::string reason = std::strerror(buffer.error() != 0 ? buffer.error() : EIO);
-        throw IoError(path, "cannot write " + path + ": " + reason, reason);
-    }
+    buffer.check(os, "OpenVDB's writer failed");
     out.commit();
 }
 
