@@ -35,6 +35,9 @@ int runMesh(const MeshOptions& opt) {
     if (opt.voxelSize < 0 || opt.resolution < 0)
         throw InputError("--voxel-size and --resolution must be positive");
     if (!(opt.adaptivity >= 0 && opt.adaptivity <= 1)) throw InputError("--adaptivity must be in [0, 1]");
+    // "-" names standard input or output elsewhere: never a file of that name
+    if (opt.output == "-")
+        throw InputError("mesh -o -: the mesh is written to a file, not to standard output");
     meshFormatFromPath(opt.output);  // refuses an unknown extension
     checkWritable(opt.output);
     Program program = compileScene(scene, opt.scene);

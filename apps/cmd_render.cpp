@@ -33,6 +33,9 @@ int runRender(const RenderOptions& opt) {
         throw InputError("--width and --height must be between 1 and 16384");
     if (opt.threads < 0) throw InputError("--threads must be >= 0");
     if (opt.samples < 1 || opt.samples > 16) throw InputError("--samples must be between 1 and 16");
+    // "-" names standard input or output elsewhere: never a file of that name
+    if (opt.output == "-")
+        throw InputError("render -o -: the PNG image is written to a file, not to standard output");
     checkWritable(opt.output);  // refuse an unwritable output before the work starts
     Program program = compileScene(scene, opt.scene);
     RenderSettings rs = renderSettingsFor(scene, program, width, height);

@@ -28,6 +28,9 @@ int runSample(const SampleCmdOptions& opt) {
     Scene scene = loadSceneArgument(opt.scene);
     if (opt.voxelSize < 0 || opt.resolution < 0)
         throw InputError("--voxel-size and --resolution must be positive");
+    // "-" names standard input or output elsewhere: never a file of that name
+    if (opt.output == "-")
+        throw InputError("sample -o -: the grid is written to a .vdb file, not to standard output");
     checkWritable(opt.output);
     Program program = compileScene(scene, opt.scene);
     SampleOptions so;

@@ -530,3 +530,32 @@ TEST_CASE("faults: the scene from standard input for the writing subcommands",
         CHECK_FALSE(exists(dir.file(args[3])));
     }
 }
+
+TEST_CASE("faults: -o - is refused by the subcommands that write only files", "[faults][streams]") {
+    // The contract gives render, mesh and sample an output FILE; "-" elsewhere names a standard
+    // stream, so it is refused rather than taken as a file named "-"
+    TempDir dir;
+    dir.write("scene.json", kSphere);
+    std::vector<std::vector<std::string>> commands = {
+        {"render", "scene.json", "-o", "-", "--width", "8", "--height", "8"},
+        {"mesh", "scene.json", "-o", "-", "--resolution", "8"},
+    };
+#if BLOBTREE_HAVE_OPENVDB
+    commands.push_back({"sample", "scene.json", "-o", "-", "--resolution", "8"});
+#endif
+    for (const std::vector<std::string>& args : commands) {
+        INFO(args[0]);
+        SpawnOptions so;
+        so.dir = dir.path();
+        so.args = args;
+        Result r = runChild(so);
+        CHECK(r.status == 2);
+        CHECK(r.out.empty());
+        CHECK(r.err == "blobtree: " + args[0] + " -o -: the " +
+                           (args[0] == "render" ? "PNG image is written to a file"
+                            : args[0] == "mesh" ? "mesh is written to a file"
+                                                : "grid is written to a .vdb file") +
+                           ", not to standard output\n");
+        CHECK(dir.entries() == std::vector<std::string>{"scene.json"});
+    }
+}
