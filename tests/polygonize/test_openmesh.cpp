@@ -4,8 +4,11 @@
 #include <blobtree/polygonize/marching_cubes.h>
 #include <blobtree/polygonize/openmesh/mesh_io.h>
 #include <blobtree/polygonize/openmesh/trimesh.h>
+#include <sys/resource.h>
 
 #include <catch2/catch.hpp>
+#include <csignal>
+#include <cstring>
 #include <filesystem>
 
 #include "mesh_files_support.h"
@@ -143,5 +146,41 @@ TEST_CASE("openmesh: reads the core's mesh files to the same values", "[openmesh
             CHECK(ours.triangles == mesh.triangles);
             CHECK(toFloat(ours.points) == readMesh(theirs, nullptr, false).points);
         }
+    }
+}
+
+TEST_CASE("openmesh: a write cut short by the file size limit is refused", "[openmesh]") {
+    // OpenMesh's writers report success on a stream that failed: the adapter checks it
+    Program p = sphereScene().compile();
+    MarchingCubesOptions o;
+    o.grid.resolution = 32;
+    IndexedMesh mesh = marchingCubes(p, o);
+    for (const char* ext : {"obj", "ply", "stl", "off"}) {
+        INFO(ext);
+        std::string path = tempPath(std::string("limited.") + ext);
+        writeMesh(mesh, path);
+        std::uintmax_t whole = std::filesystem::file_size(path);
+        std::filesystem::remove(path);
+        REQUIRE(whole > 8192);
+        rlimit old{};
+        REQUIRE(::getrlimit(RLIMIT_FSIZE, &old) == 0);
+        void (*oldHandler)(int) = std::signal(SIGXFSZ, SIG_IGN);
+        rlimit lim = old;
+        lim.rlim_cur = 4096;
+        REQUIRE(::setrlimit(RLIMIT_FSIZE, &lim) == 0);
+        std::string message;
+        try {
+            writeMesh(mesh, path);
+        } catch (const IoError& e) {
+            message = e.what();
+        }
+        ::setrlimit(RLIMIT_FSIZE, &old);
+        std::signal(SIGXFSZ, oldHandler);
+        CHECK(message == "cannot write " + path + ": " + std::strerror(EFBIG));
+        CHECK_FALSE(std::filesystem::exists(path));
+        for (const auto& e :
+             std::filesystem::directory_iterator(std::filesystem::path(path).parent_path()))
+            CHECK(e.path().filename().string().rfind(std::string("limited.") + ext + ".", 0) ==
+                  std::string::npos);
     }
 }
