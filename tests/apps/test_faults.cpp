@@ -213,8 +213,9 @@ std::vector<std::string> argsFor(const WriteCase& w, const std::string& output) 
     return args;
 }
 
-/// Points and rays enough for more than 100 kB of CSV.
-void writeLists(const TempDir& dir) {
+/// The helix scene, and points and rays enough for more than 100 kB of CSV.
+void writeInputs(const TempDir& dir) {
+    dir.write("scene.json", helixScene());
     std::string pts, rays;
     for (int i = 0; i < 3000; ++i) {
         double u = i / 3000.0;
@@ -258,8 +259,7 @@ TEST_CASE("faults: a write beyond the file size limit exits 2 and leaves nothing
         if (!runnable(w)) continue;
         DYNAMIC_SECTION(w.args << " " << w.output) {
             TempDir dir;
-            dir.write("scene.json", helixScene());
-            writeLists(dir);
+            writeInputs(dir);
             SpawnOptions so;
             so.dir = dir.path();
             so.args = argsFor(w, w.output);
@@ -294,8 +294,7 @@ TEST_CASE("faults: a directory the process may not write: exit 2, one line, noth
         DYNAMIC_SECTION(w.args << " " << w.output) {
             TempDir dir;
             REQUIRE(::chmod(dir.path().c_str(), 0755) == 0);
-            dir.write("scene.json", helixScene());
-            writeLists(dir);
+            writeInputs(dir);
             REQUIRE(::mkdir(dir.file("ro").c_str(), 0755) == 0);
             const std::string target = "ro/" + std::string(w.output);
             SpawnOptions so;
@@ -373,8 +372,7 @@ TEST_CASE("faults: a full file system: exit 2, one line, the old file intact", "
         if (!runnable(w)) continue;
         DYNAMIC_SECTION(w.args << " " << w.output) {
             TempDir dir;
-            dir.write("scene.json", helixScene());
-            writeLists(dir);
+            writeInputs(dir);
             std::string args;
             for (const std::string& a : argsFor(w, "full/" + std::string(w.output)))
                 args += " '" + a + "'";
@@ -402,8 +400,7 @@ TEST_CASE("faults: a full file system: exit 2, one line, the old file intact", "
 TEST_CASE("faults: lists from a pipe and CSV into a pipe, a closed pipe and a full device",
           "[faults][streams]") {
     TempDir dir;
-    dir.write("scene.json", helixScene());
-    writeLists(dir);
+    writeInputs(dir);
     struct Case {
         std::vector<std::string> fromFile, fromPipe;
         const char* list;
