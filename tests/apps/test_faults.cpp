@@ -200,7 +200,7 @@ const WriteCase kWriteCases[] = {
     {"mesh scene.json -o OUT --resolution 48 -q", "out.stl", false},
     {"mesh scene.json -o OUT --resolution 48 -q", "out.off", false},
     {"sample scene.json -o OUT --resolution 96 -q", "out.vdb", true},
-    {"render scene.json -o OUT --width 600 --height 600 -q", "out.png", false},
+    {"render scene.json -o OUT --width 400 --height 400 -q", "out.png", false},
     {"eval scene.json --points pts.csv -o OUT", "out.csv", false},
     {"trace scene.json --rays rays.csv -o OUT", "out.csv", false},
 };
@@ -268,7 +268,7 @@ TEST_CASE("faults: a write beyond the file size limit exits 2 and leaves nothing
             INFO(whole.err);
             REQUIRE(whole.status == 0);
             std::string old = readFile(dir.file(w.output));
-            const long long limit = 16384;
+            const long long limit = 8192;
             REQUIRE(old.size() > std::size_t(2 * limit));
             std::vector<std::string> before = dir.entries();
             so.fileSizeLimit = limit;
@@ -331,7 +331,7 @@ TEST_CASE("faults: a directory the process may not write: exit 2, one line, noth
 
 namespace {
 
-/// Runs @p script with /bin/sh in a new mount namespace in which a 32 KiB tmpfs is mounted on
+/// Runs @p script with /bin/sh in a new mount namespace in which a 16 KiB tmpfs is mounted on
 /// DIR/full (the child's working directory is DIR). Returns false, with nothing run, where
 /// the namespace or the mount cannot be made (no privileges, no user namespaces).
 bool runOnFullFileSystem(const TempDir& dir, const std::string& script, Result& r) {
@@ -359,7 +359,7 @@ bool runOnFullFileSystem(const TempDir& dir, const std::string& script, Result& 
                 return false;
         }
         return ::mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) == 0 &&
-               ::mount("blobtree-full", mountPoint.c_str(), "tmpfs", 0, "size=32k") == 0;
+               ::mount("blobtree-full", mountPoint.c_str(), "tmpfs", 0, "size=16k") == 0;
     };
     r = runChild(so);
     return r.status != 126;
