@@ -17,6 +17,13 @@ option(BLOBTREE_BUILD_BENCHMARKS "Build the benchmarks in bench/" OFF)
 option(BLOBTREE_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
 option(BLOBTREE_NATIVE "Compile with -march=native" OFF)
 option(BLOBTREE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# The threads of the renderer and the polygonizer: oneTBB, or std::thread (for ThreadSanitizer,
+# which does not see the synchronisation inside an uninstrumented libtbb).
+set(BLOBTREE_THREADS tbb CACHE STRING "Threading backend: tbb or std")
+set_property(CACHE BLOBTREE_THREADS PROPERTY STRINGS tbb std)
+if(NOT BLOBTREE_THREADS MATCHES "^(tbb|std)$")
+    message(FATAL_ERROR "BLOBTREE_THREADS must be tbb or std, not '${BLOBTREE_THREADS}'")
+endif()
 # The optional adapters. ON requires the package: configuring fails with a message naming it
 # when it is missing. OFF builds the core, the command line (without the commands and options
 # that need the adapter) and the tests without it.

@@ -16,7 +16,7 @@ blobtree_add_module(polygonize
         src/mesh_bvh.cpp
         src/verify.cpp
     DEPS blobtree::tree blobtree::raymarch blobtree::io
-    PRIVATE_DEPS TBB::tbb)
+    PRIVATE_DEPS blobtree_parallel)
 
 # The adapters (options BLOBTREE_WITH_OPENVDB and BLOBTREE_WITH_OPENMESH, top level)
 if(BLOBTREE_WITH_OPENVDB)

@@ -2,9 +2,6 @@
 
 #include <blobtree/tree/tree.h>
 
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -145,10 +142,10 @@ BlockSelection selectBlocks(const Program& program, const GridSetup& grid,
     std::int32_t size = 1;
     while (size < ext.maxCoeff()) size *= 2;
 
-    tbb::enumerable_thread_specific<Evaluator> evaluators([&] { return Evaluator(program); });
-    tbb::enumerable_thread_specific<std::vector<Coord>> selected;
-    tbb::enumerable_thread_specific<std::vector<BlockBox>> interior;
-    tbb::enumerable_thread_specific<std::size_t> bounds(0);
+    ThreadLocal<Evaluator> evaluators([&] { return Evaluator(program); });
+    ThreadLocal<std::vector<Coord>> selected;
+    ThreadLocal<std::vector<BlockBox>> interior;
+    ThreadLocal<std::size_t> bounds;  // value-initialised: 0
     std::atomic<std::size_t> count{0};
     std::atomic<bool> overflow{false};
 
@@ -195,7 +192,7 @@ BlockSelection selectBlocks(const Program& program, const GridSetup& grid,
             if ((c.array() <= region.hi.array()).all()) children[n++] = c;
         }
         if (s >= 8) {
-            tbb::parallel_for(0, n, [&](int i) { descend(children[i], half); });
+            parallelFor(0, n, [&](int i) { descend(children[i], half); });
         } else {
             for (int i = 0; i < n; ++i) descend(children[i], half);
         }

@@ -20,8 +20,6 @@
 
 #include <blobtree/polygonize/marching_cubes.h>
 #include <blobtree/tree/tree.h>
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <array>
@@ -378,7 +376,7 @@ class BlockMesher {
     /// Stage 3a: every block's owned edges with a sign change (that do not leave the region):
     /// the bit masks and their counts. Bit operations only: not a progress stage of its own.
     void maskEdges() {
-        tbb::parallel_for(std::size_t(0), m_blocks.size(), [&](std::size_t i) {
+        detail::parallelFor(std::size_t(0), m_blocks.size(), [&](std::size_t i) {
             BlockData& b = m_blocks[i];
             Gathered& g = m_gathered.local();
             gather(m_blocks, b, false, g);
@@ -609,7 +607,7 @@ class BlockMesher {
             m_mesh.normals[orphanBase + k] = m_orphans.normal(orphanOrder[k]);
         }
         m_mesh.triangles.resize(triBase[nBlocks]);
-        tbb::parallel_for(std::size_t(0), nBlocks, [&](std::size_t i) {
+        detail::parallelFor(std::size_t(0), nBlocks, [&](std::size_t i) {
             BlockData& b = m_blocks[i];
             std::size_t o = triBase[i];
             for (const MeshTriangle& t : b.triangles) {
@@ -643,7 +641,7 @@ class BlockMesher {
     template <typename Work>
     void forEachBlock(const char* name, Work work) {
         detail::StageProgress stage(m_progress, name, m_blocks.size());
-        tbb::parallel_for(std::size_t(0), m_blocks.size(), [&](std::size_t i) {
+        detail::parallelFor(std::size_t(0), m_blocks.size(), [&](std::size_t i) {
             if (stage.cancelled()) return;
             work(m_blocks[i]);
             stage.add(1);
@@ -663,12 +661,12 @@ class BlockMesher {
 
     std::vector<BlockData> m_blocks;
     std::unordered_map<std::uint64_t, std::uint32_t> m_index;
-    tbb::enumerable_thread_specific<Gathered> m_gathered;
-    tbb::enumerable_thread_specific<EdgeBatch> m_batches;
-    tbb::enumerable_thread_specific<std::vector<std::array<int, 3>>> m_loopTriangles;
-    tbb::enumerable_thread_specific<std::vector<Real>> m_vertexValues;
-    tbb::enumerable_thread_specific<Evaluator> m_fullEvaluators;   ///< on the full program
-    tbb::enumerable_thread_specific<Evaluator> m_blockEvaluators;  ///< set to a block's program
+    detail::ThreadLocal<Gathered> m_gathered;
+    detail::ThreadLocal<EdgeBatch> m_batches;
+    detail::ThreadLocal<std::vector<std::array<int, 3>>> m_loopTriangles;
+    detail::ThreadLocal<std::vector<Real>> m_vertexValues;
+    detail::ThreadLocal<Evaluator> m_fullEvaluators;   ///< on the full program
+    detail::ThreadLocal<Evaluator> m_blockEvaluators;  ///< set to a block's program
     const CubeTables& m_tables = cubeTables();
     const CubeCase* const m_cases = cubeCases();
     OrphanVertices m_orphans;

@@ -1,10 +1,9 @@
 #pragma once
-// Threads, progress reporting and timing shared by the samplers, the polygonizer and the
-// checker (not installed).
+// Threads (the threading layer), progress reporting and timing shared by the samplers, the
+// polygonizer and the checker (not installed).
 
+#include <blobtree/detail/parallel.h>
 #include <blobtree/polygonize/errors.h>
-
-#include <tbb/task_arena.h>
 
 #include <atomic>
 #include <chrono>
@@ -12,17 +11,6 @@
 #include <mutex>
 
 namespace blobtree::detail {
-
-/// Runs @p f in an arena of @p threads workers (0: TBB's default).
-template <typename F>
-void runWithThreads(int threads, F&& f) {
-    if (threads <= 0) {
-        f();
-        return;
-    }
-    tbb::task_arena arena(threads);
-    arena.execute([&] { f(); });
-}
 
 /// Counts finished work items of one stage and calls the callback whenever another percent is
 /// done (serialised). Once the callback returns false, cancelled() is true.

@@ -3,9 +3,6 @@
 
 #include "block_select.h"
 
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <cmath>
 
@@ -91,9 +88,9 @@ SampledGrid sample(const Program& program, const SampleOptions& options,
         // Evaluate each block on the program specialised to it
         grid.blocks.resize(sel.blocks.size());
         detail::StageProgress stage(progress, "sample", grid.blocks.size());
-        tbb::enumerable_thread_specific<Evaluator> evaluators([&] { return Evaluator(program); });
-        tbb::enumerable_thread_specific<Real> maxDev(0);
-        tbb::parallel_for(std::size_t(0), grid.blocks.size(), [&](std::size_t i) {
+        detail::ThreadLocal<Evaluator> evaluators([&] { return Evaluator(program); });
+        detail::ThreadLocal<Real> maxDev;  // value-initialised: 0
+        detail::parallelFor(std::size_t(0), grid.blocks.size(), [&](std::size_t i) {
             if (stage.cancelled()) return;
             SampledGrid::Block& blk = grid.blocks[i];
             blk.coord = sel.blocks[i];

@@ -8,9 +8,6 @@
 
 #include "parallel_util.h"
 
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -233,7 +230,7 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
     };
 
     detail::runWithThreads(options.threads, [&] {
-        tbb::enumerable_thread_specific<Evaluator> evaluators([&] { return Evaluator(program); });
+        detail::ThreadLocal<Evaluator> evaluators([&] { return Evaluator(program); });
 
         // Distances of vertices and centroids, normals, orientation
         const std::vector<Vec3> meshNormals =
@@ -245,12 +242,12 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
             Real maxAngle = 0;
             long double sumAngle = 0;
         };
-        tbb::enumerable_thread_specific<Local> locals;
+        detail::ThreadLocal<Local> locals;
         const std::size_t nTris = options.centroids ? mesh.triangles.size() : 0;
         const std::size_t nOrient = mesh.triangles.size();
         {
             detail::StageProgress stage(progress, "project", nPoints + nOrient);
-            tbb::parallel_for(std::size_t(0), nPoints, [&](std::size_t v) {
+            detail::parallelFor(std::size_t(0), nPoints, [&](std::size_t v) {
                 if (stage.cancelled()) return;
                 Evaluator& e = evaluators.local();
                 Local& l = locals.local();
@@ -268,7 +265,7 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
                 }
                 stage.add(1);
             });
-            tbb::parallel_for(std::size_t(0), nOrient, [&](std::size_t f) {
+            detail::parallelFor(std::size_t(0), nOrient, [&](std::size_t f) {
                 if (stage.cancelled()) return;
                 const MeshTriangle& t = mesh.triangles[f];
                 if (!validTri(t)) return;
@@ -309,7 +306,7 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
         const Real radius = std::max(Real(0.5) * target.diagonal(), Real(1e-12) * program.scale());
         const bool clipToTarget = !program.bounds().isFinite();
         const AABB clip = target.inflated(1e-3 * program.scale());
-        tbb::enumerable_thread_specific<FieldRayCaster> casters([&] {
+        detail::ThreadLocal<FieldRayCaster> casters([&] {
             FieldRayCaster c(program, options.rayMinFeature);
             if (clipToTarget) c.setClip(clip);
             return c;
@@ -318,7 +315,7 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
         io.minFeature = options.rayMinFeature;
         // One CSG plan (if the tree has one) for all threads
         const std::shared_ptr<const CsgScene> csg = CsgScene::build(program);
-        tbb::enumerable_thread_specific<std::unique_ptr<BlobIntersector>> intersectors(
+        detail::ThreadLocal<std::unique_ptr<BlobIntersector>> intersectors(
             [&] { return std::make_unique<BlobIntersector>(program, io, csg); });
         // The field's first hit (an unbounded solid is traced within the clip box only)
         auto fieldHit = [&](const Ray& ray, Real& t) {
@@ -337,9 +334,9 @@ VerifyReport verifyMesh(const Program& program, const IndexedMesh& mesh,
             Real maxDist = 0;
             long double sumDist = 0;
         };
-        tbb::enumerable_thread_specific<RayLocal> rayLocals;
+        detail::ThreadLocal<RayLocal> rayLocals;
         detail::StageProgress stage(progress, "rays", options.rays);
-        tbb::parallel_for(std::size_t(0), options.rays, [&](std::size_t r) {
+        detail::parallelFor(std::size_t(0), options.rays, [&](std::size_t r) {
             if (stage.cancelled()) return;
             SplitMix rng{options.seed * 0x100000001B3ull + r};
             Vec3 o = centre + 2 * radius * uniformSphere(rng);

@@ -1,9 +1,7 @@
 #include <blobtree/raymarch/csg_scene.h>
 #include <blobtree/raymarch/render.h>
 
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/global_control.h>
-#include <tbb/parallel_for.h>
+#include <blobtree/detail/parallel.h>
 
 #include <atomic>
 #include <chrono>
@@ -132,7 +130,7 @@ Image render(const Program& program, const RenderSettings& s, RenderStats* stats
     std::shared_ptr<const CsgScene> csg;
     if (s.intersect.method == IntersectMethod::Auto || s.intersect.method == IntersectMethod::Exact)
         csg = CsgScene::build(program);
-    tbb::enumerable_thread_specific<ThreadState> states(program, s.intersect, csg);
+    detail::ThreadLocal<ThreadState> states([&] { return ThreadState(program, s.intersect, csg); });
     const CameraRays camera(s.camera, s.width, s.height);
 
     // Sample k of a pixel along an axis at (k + 0.5) / samples from its corner
@@ -172,12 +170,11 @@ Image render(const Program& program, const RenderSettings& s, RenderStats* stats
         }
     };
 
-    int threads = s.threads > 0 ? s.threads : int(tbb::info::default_concurrency());
-    tbb::global_control control(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    const int threads = s.threads > 0 ? s.threads : detail::defaultConcurrency();
     if (threads == 1) {
         for (int ti = 0; ti < nTiles; ++ti) renderTile(ti);
     } else {
-        tbb::parallel_for(0, nTiles, renderTile);
+        detail::runWithThreads(s.threads, [&] { detail::parallelFor(0, nTiles, renderTile); });
     }
 
     if (stats) {
