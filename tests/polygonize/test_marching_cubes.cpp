@@ -17,6 +17,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <atomic>
+
 using namespace blobtree;
 using namespace blobtree::testing;
 
@@ -156,19 +158,39 @@ TEST_CASE("marching cubes: volume error falls as h^2", "[mc]") {
     CHECK(err[1] < err[0] / 2.5);
 }
 
-TEST_CASE("marching cubes: output independent of the thread count", "[mc]") {
+TEST_CASE("marching cubes: output independent of the thread count", "[mc][threads]") {
     Scene s = torusScene();
     Program p = s.compile();
     MarchingCubesOptions o;
     o.grid.voxelSize = s.feature / 4;
     o.grid.threads = 1;
-    IndexedMesh a = marchingCubes(p, o);
-    o.grid.threads = 2;
-    IndexedMesh b = marchingCubes(p, o);
-    REQUIRE(a.points.size() == b.points.size());
-    REQUIRE(a.triangles.size() == b.triangles.size());
-    CHECK(a.points == b.points);
-    CHECK(a.triangles == b.triangles);
+    MarchingCubesStats statsA, statsB;
+    IndexedMesh a = marchingCubes(p, o, &statsA);
+    for (int threads : {2, 3}) {
+        INFO("threads " << threads);
+        o.grid.threads = threads;
+        IndexedMesh b = marchingCubes(p, o, &statsB);
+        REQUIRE(a.points.size() == b.points.size());
+        REQUIRE(a.triangles.size() == b.triangles.size());
+        CHECK(a.points == b.points);
+        CHECK(a.normals == b.normals);
+        CHECK(a.triangles == b.triangles);
+        CHECK(statsA.cells == statsB.cells);
+        CHECK(statsA.evaluations == statsB.evaluations);
+    }
+    // Central-difference normals (per-thread evaluators on the full program), cancelled part way
+    o.centralNormals = true;
+    o.grid.threads = 1;
+    IndexedMesh c = marchingCubes(p, o);
+    o.grid.threads = 3;
+    IndexedMesh d = marchingCubes(p, o);
+    CHECK(c.points == d.points);
+    CHECK(c.normals == d.normals);
+    CHECK(c.triangles == d.triangles);
+    std::atomic<int> calls{0};
+    CHECK_THROWS_AS(
+        marchingCubes(p, o, nullptr, [&](const char*, double f) { return ++calls < 3 && f < 0.5; }),
+        CancelledError);
 }
 
 TEST_CASE("marching cubes: grid points exactly on the surface count as outside", "[mc]") {

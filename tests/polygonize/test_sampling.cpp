@@ -146,3 +146,32 @@ TEST_CASE("sampling options, limits and progress", "[sample]") {
     o.grid.region = AABB(Vec3::Constant(-0.5), Vec3::Constant(0.5));
     CHECK(sample(cyl, o).blocks.size() > 0);
 }
+
+TEST_CASE("sampling does not depend on the thread count", "[sample][threads]") {
+    Scene s = torusScene();
+    Program p = s.compile();
+    SampleOptions o;
+    o.grid.voxelSize = s.feature / 10;
+    o.grid.threads = 1;
+    SampledGrid a = sample(p, o);
+    REQUIRE(a.blocks.size() > 8);
+    for (int threads : {2, 3}) {
+        INFO("threads " << threads);
+        o.grid.threads = threads;
+        SampledGrid b = sample(p, o);
+        REQUIRE(b.blocks.size() == a.blocks.size());
+        for (std::size_t i = 0; i < a.blocks.size(); ++i) {
+            REQUIRE(b.blocks[i].coord == a.blocks[i].coord);
+            REQUIRE(b.blocks[i].values == a.blocks[i].values);
+            REQUIRE(b.blocks[i].active == a.blocks[i].active);
+        }
+        REQUIRE(b.interior.size() == a.interior.size());
+        for (std::size_t i = 0; i < a.interior.size(); ++i) {
+            CHECK(b.interior[i].lo == a.interior[i].lo);
+            CHECK(b.interior[i].hi == a.interior[i].hi);
+        }
+        CHECK(b.outsideValue == a.outsideValue);
+        CHECK(b.insideValue == a.insideValue);
+        CHECK(b.stats.boundsEvaluated == a.stats.boundsEvaluated);
+    }
+}

@@ -146,3 +146,43 @@ TEST_CASE("verifyMesh: both field ray tracers agree", "[verify]") {
     CHECK(std::fabs(double(a.raysBothHit) - double(b.raysBothHit)) <= 0.005 * vo.rays);
     CHECK(a.maxHitDistance == Approx(b.maxHitDistance).margin(1e-3 * mo.grid.voxelSize));
 }
+
+TEST_CASE("verifyMesh does not depend on the thread count", "[verify][threads]") {
+    // Counts and maxima are the same whatever the split of the work; sums over threads are
+    // added in another order, so the means agree to rounding.
+    Scene s = torusScene();
+    Program p = s.compile();
+    MarchingCubesOptions mo;
+    mo.grid.voxelSize = s.feature / 5;
+    IndexedMesh mesh = marchingCubes(p, mo);
+    for (FieldRayMethod method :
+         {FieldRayMethod::BlobIntersector, FieldRayMethod::IntervalBisection}) {
+        VerifyOptions vo;
+        vo.rays = 600;
+        vo.fieldRays = method;
+        vo.threads = 1;
+        VerifyReport a = verifyMesh(p, mesh, vo);
+        REQUIRE(a.raysBothHit > 0);
+        for (int threads : {2, 3}) {
+            INFO("threads " << threads);
+            vo.threads = threads;
+            VerifyReport b = verifyMesh(p, mesh, vo);
+            CHECK(b.vertexDistance.count == a.vertexDistance.count);
+            CHECK(b.vertexDistance.failed == a.vertexDistance.failed);
+            CHECK(b.vertexDistance.max == a.vertexDistance.max);
+            CHECK(b.vertexDistance.rms == Approx(a.vertexDistance.rms).epsilon(1e-12));
+            CHECK(b.centroidDistance.count == a.centroidDistance.count);
+            CHECK(b.centroidDistance.max == a.centroidDistance.max);
+            CHECK(b.normalsCompared == a.normalsCompared);
+            CHECK(b.maxNormalAngle == a.maxNormalAngle);
+            CHECK(b.meanNormalAngle == Approx(a.meanNormalAngle).epsilon(1e-12));
+            CHECK(b.flippedTriangles == a.flippedTriangles);
+            CHECK(b.raysAgree == a.raysAgree);
+            CHECK(b.raysBothHit == a.raysBothHit);
+            CHECK(b.raysMeshOnly == a.raysMeshOnly);
+            CHECK(b.raysFieldOnly == a.raysFieldOnly);
+            CHECK(b.maxHitDistance == a.maxHitDistance);
+            CHECK(b.meanHitDistance == Approx(a.meanHitDistance).epsilon(1e-12));
+        }
+    }
+}

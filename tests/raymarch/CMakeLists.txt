@@ -16,7 +16,8 @@ blobtree_add_test(raymarch
         test_csg_exact.cpp
         test_any_hit.cpp
         test_png.cpp
-    DEPS blobtree::raymarch)
+        test_parallel.cpp
+    DEPS blobtree::raymarch blobtree_parallel)
 # __float128 references use sqrtq and friends
 target_link_libraries(test_raymarch PRIVATE quadmath)
 # The PNG test reads its file back

@@ -320,7 +320,7 @@ TEST_CASE("secondary rays from an offset origin do not re-hit their surface", "[
 
 #include <blobtree/raymarch/render.h>
 
-TEST_CASE("a rendered sphere blob has the analytic silhouette", "[raymarch][render]") {
+TEST_CASE("a rendered sphere blob has the analytic silhouette", "[raymarch][render][threads]") {
     // One wyvill point: K(a) = 1/2 at a = 1/2, so with iso 0.5 the surface is the sphere of
     // radius R/2 about the centre.
     const Real R = 1.2;
@@ -350,4 +350,44 @@ TEST_CASE("a rendered sphere blob has the analytic silhouette", "[raymarch][rend
             ++checked;
         }
     CHECK(checked > s.width * s.height - 10);
+}
+
+TEST_CASE("a rendered image does not depend on the thread count", "[raymarch][render][threads]") {
+    // Blobs, a CSG difference (the shared CSG plan) and an implicit sphere; shadows and two
+    // samples per axis. Every pixel is computed from its own rays: the images are equal bit for
+    // bit to the one-thread image, and so are the ray counts.
+    Tree blobs = point(Vec3(0, 0, 0), 1.0) +
+                 segment(Vec3(-0.6, 0.2, 0), Vec3(0.6, -0.1, 0.2), 0.5) +
+                 box(Vec3(0.2, 0.3, -0.4), Vec3(0.6, 0.5, 0.1), 0.3);
+    Tree t = max({difference(blobs, implicit(ImplicitShape::sphere(Vec3(0.3, 0.2, 0.6), 0.35))),
+                  implicit(ImplicitShape::sphere(Vec3(-0.8, -0.5, 0.3), 0.25))});
+    Program p = compile(t);
+    RenderSettings s;
+    s.width = 70;  // not a multiple of the 16-pixel tiles
+    s.height = 45;
+    s.samples = 2;
+    s.camera.eye = Vec3(0.4, 0.9, 3.2);
+    s.camera.target = Vec3(0, 0, 0);
+    s.threads = 1;
+    RenderStats one;
+    Image ref = render(p, s, &one);
+    REQUIRE(one.primaryHits > 0);
+    REQUIRE(one.shadowRays > 0);
+    for (int threads : {2, 3, 4}) {
+        INFO("threads " << threads);
+        s.threads = threads;
+        // Progress comes from the workers one call at a time: one call per 16x16 tile
+        std::vector<double> fractions;
+        s.progress = [&](double f) { fractions.push_back(f); };
+        RenderStats st;
+        Image img = render(p, s, &st);
+        s.progress = nullptr;
+        CHECK(fractions.size() == std::size_t(5 * 3));
+        CHECK(*std::max_element(fractions.begin(), fractions.end()) == 1.0);
+        REQUIRE(img.rgb.size() == ref.rgb.size());
+        CHECK(img.rgb == ref.rgb);
+        CHECK(st.rays == one.rays);
+        CHECK(st.primaryHits == one.primaryHits);
+        CHECK(st.shadowRays == one.shadowRays);
+    }
 }
