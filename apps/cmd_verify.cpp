@@ -28,6 +28,7 @@ struct VerifyCmdOptions {
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 int runVerify(const VerifyCmdOptions& opt) {
+    if (opt.threads < 0) throw InputError("--threads must be >= 0");
     MeshFiles meshFiles("verify: reading mesh files");
     Scene scene = loadSceneArgument(opt.scene);
     OpenMeshReport om;

@@ -519,7 +519,9 @@ TEST_CASE("cli: mesh, verify and sample a blob; bad input exits 2 and writes not
     for (const char* args : {"mesh s.json -o m.xyz --quiet", "mesh s.json -o nodir/m.obj --quiet",
                              "mesh s.json -o m2.obj --voxel-size -1 --quiet",
                              "sample s.json -o nodir/f.vdb --quiet", "verify s.json --mesh missing.obj",
-                             "mesh s.json -o m3.obj --voxel-size 1e-9 --quiet"}) {
+                             "mesh s.json -o m3.obj --voxel-size 1e-9 --quiet",
+                             "mesh s.json -o m4.obj --threads -2 --quiet",
+                             "verify s.json --mesh m.obj --threads -1"}) {
         Result bad = run(dir, args);
         INFO(args << ": " << bad.err);
         CHECK(bad.status == 2);
@@ -527,6 +529,7 @@ TEST_CASE("cli: mesh, verify and sample a blob; bad input exits 2 and writes not
     }
     CHECK(!exists(dir.file("m2.obj")));
     CHECK(!exists(dir.file("m3.obj")));
+    CHECK(!exists(dir.file("m4.obj")));
     for (const std::string& n : dir.entries()) CHECK(n.find(".tmp") == std::string::npos);
 }
 #endif

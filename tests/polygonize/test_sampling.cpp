@@ -148,12 +148,11 @@ TEST_CASE("sampling options, limits and progress", "[sample]") {
 }
 
 TEST_CASE("sampling does not depend on the thread count", "[sample][threads]") {
-    Scene s = torusScene();
-    Program p = s.compile();
     SampleOptions o;
-    o.grid.voxelSize = s.feature / 10;
+    o.grid.resolution = 60;  // cells along the longest side of the bounds
     o.grid.threads = 1;
-    SampledGrid a = sample(p, o);
+    const Program p = torusScene().compile();
+    const SampledGrid a = sample(p, o);
     REQUIRE(a.blocks.size() > 8);
     for (int threads : {2, 3}) {
         INFO("threads " << threads);

@@ -150,11 +150,10 @@ TEST_CASE("verifyMesh: both field ray tracers agree", "[verify]") {
 TEST_CASE("verifyMesh does not depend on the thread count", "[verify][threads]") {
     // Counts and maxima are the same whatever the split of the work; sums over threads are
     // added in another order, so the means agree to rounding.
-    Scene s = torusScene();
-    Program p = s.compile();
+    const Program p = torusScene().compile();
     MarchingCubesOptions mo;
-    mo.grid.voxelSize = s.feature / 5;
-    IndexedMesh mesh = marchingCubes(p, mo);
+    mo.grid.resolution = 30;  // cells along the longest side of the bounds
+    const IndexedMesh mesh = marchingCubes(p, mo);
     for (FieldRayMethod method :
          {FieldRayMethod::BlobIntersector, FieldRayMethod::IntervalBisection}) {
         VerifyOptions vo;
