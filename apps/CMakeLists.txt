@@ -19,11 +19,18 @@ target_include_directories(blobtree_cli_adapter_headers INTERFACE
     ${PROJECT_SOURCE_DIR}/polygonize/openmesh/include ${PROJECT_SOURCE_DIR}/polygonize/vdb/include)
 target_link_libraries(blobtree_cli_adapter_headers INTERFACE blobtree::polygonize)
 
-add_executable(blobtree main.cpp cli_common.cpp progress.cpp adapters.cpp cmd_info.cpp
+# The subcommands' shared pieces (cli_common.h: input reading, the CSV rows of `eval` and
+# `trace`, output files), also linked by the fuzz targets in fuzz/.
+add_library(blobtree_cli_common STATIC cli_common.cpp)
+target_include_directories(blobtree_cli_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(blobtree_cli_common PUBLIC blobtree::scene blobtree::raymarch
+                      blobtree::io CLI11::CLI11 PRIVATE blobtree_options)
+
+add_executable(blobtree main.cpp progress.cpp adapters.cpp cmd_info.cpp
     cmd_eval.cpp cmd_trace.cpp cmd_render.cpp cmd_mesh.cpp cmd_sample.cpp cmd_verify.cpp)
-target_link_libraries(blobtree PRIVATE blobtree::scene blobtree::raymarch blobtree::polygonize
-                      blobtree::io blobtree_cli_adapter_headers CLI11::CLI11 blobtree_options
-                      ${CMAKE_DL_LIBS})
+target_link_libraries(blobtree PRIVATE blobtree_cli_common blobtree::scene blobtree::raymarch
+                      blobtree::polygonize blobtree::io blobtree_cli_adapter_headers
+                      CLI11::CLI11 blobtree_options ${CMAKE_DL_LIBS})
 # Only the shared libraries that are used are loaded at start-up.
 target_link_options(blobtree PRIVATE -Wl,--as-needed)
 target_compile_definitions(blobtree PRIVATE BLOBTREE_VERSION_STRING="${PROJECT_VERSION}"
