@@ -17,6 +17,14 @@ option(BLOBTREE_BUILD_BENCHMARKS "Build the benchmarks in bench/" OFF)
 option(BLOBTREE_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
 option(BLOBTREE_NATIVE "Compile with -march=native" OFF)
 option(BLOBTREE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# libFuzzer targets fuzz_<name> in fuzz/ (clang only; docs/FUZZING.md). The libraries are
+# instrumented for coverage (-fsanitize=fuzzer-no-link); combine with BLOBTREE_SANITIZE.
+option(BLOBTREE_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+if(BLOBTREE_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "BLOBTREE_FUZZ=ON needs clang's libFuzzer, but the C++ compiler is "
+                        "${CMAKE_CXX_COMPILER_ID} (${CMAKE_CXX_COMPILER}). Configure a new build "
+                        "directory with CC=clang CXX=clang++, or set BLOBTREE_FUZZ=OFF.")
+endif()
 # The optional adapters. ON requires the package: configuring fails with a message naming it
 # when it is missing. OFF builds the core, the command line (without the commands and options
 # that need the adapter) and the tests without it.
@@ -50,6 +58,10 @@ endif()
 if(BLOBTREE_BUILD_TESTS)
     enable_testing()
     add_subdirectory(tests)
+endif()
+# The fuzz targets' replay tests (ctest "fuzz:<name>") and, with BLOBTREE_FUZZ, the fuzzers
+if(BLOBTREE_BUILD_TESTS OR BLOBTREE_FUZZ)
+    add_subdirectory(fuzz)
 endif()
 if(BLOBTREE_BUILD_BENCHMARKS)
     add_subdirectory(bench)
