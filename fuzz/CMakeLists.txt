@@ -20,6 +20,8 @@ function(blobtree_add_fuzz_target name)
         add_test(NAME fuzz:${name}
                  COMMAND replay_${name} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}
                          ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+        # Some regression inputs made a reader loop forever: fail in minutes, not ctest's 25
+        set_tests_properties(fuzz:${name} PROPERTIES TIMEOUT 300)
     endif()
     if(BLOBTREE_FUZZ)
         add_executable(fuzz_${name} fuzz_${name}.cpp)

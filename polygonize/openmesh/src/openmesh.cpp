@@ -152,6 +152,9 @@ IndexedMesh readMesh(const std::string& path, OpenMeshReport* report, bool weld)
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec))
         throw IoError(path, "cannot read '" + path + "': no such file");
+    // OpenMesh's readers do not check everything they read (its PLY reader loops forever on
+    // a header without end_header): only a file the core's reader accepts is handed to it.
+    readMeshFile(path);
     TriMesh tm;
     OpenMesh::IO::Options opt;
     opt += OpenMesh::IO::Options::VertexNormal;

@@ -51,7 +51,11 @@ void writeMesh(const IndexedMesh& mesh, const std::string& path,
 /// Reads a mesh file through OpenMesh's readers. With @p weld, points with identical
 /// coordinates are merged afterwards (STL stores none, and OpenMesh's importer duplicates the
 /// vertices of the faces it refuses), so the connectivity is that of the file's geometry.
-/// Normals are read when the file has them. Throws IoError if the file cannot be read.
+/// Normals are read when the file has them. The file is first checked by the core's reader
+/// (readMeshFile in mesh_files.h), whose IoError "PATH: REASON" refuses a malformed file; only
+/// a file it accepts is read by OpenMesh, whose readers do not check everything (its PLY
+/// reader loops forever on a header without end_header). Throws IoError if the file cannot
+/// be read.
 IndexedMesh readMesh(const std::string& path, OpenMeshReport* report = nullptr, bool weld = true);
 
 }  // namespace blobtree
