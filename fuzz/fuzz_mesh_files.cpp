@@ -40,20 +40,6 @@ using namespace blobtree;
     std::abort();
 }
 
-const char* extension(MeshFormat format) {
-    switch (format) {
-        case MeshFormat::Obj:
-            return "obj";
-        case MeshFormat::Ply:
-            return "ply";
-        case MeshFormat::Stl:
-            return "stl";
-        case MeshFormat::Off:
-            return "off";
-    }
-    return "obj";
-}
-
 #if BLOBTREE_FUZZ_OPENMESH
 /// The temporary file of this process for @p format, removed at exit.
 std::string temporaryPath(MeshFormat format) {
@@ -66,7 +52,7 @@ std::string temporaryPath(MeshFormat format) {
             for (const char* ext : {"obj", "ply", "stl", "off"}) std::remove((base + ext).c_str());
         });
     }
-    return base + extension(format);
+    return base + meshFormatName(format);
 }
 
 IndexedMesh readWithOpenMesh(std::string_view bytes, MeshFormat format, bool weld) {
@@ -118,7 +104,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             (void)openMesh;
             MeshReadOptions options;
             options.weld = weld;
-            mesh = parseMesh(bytes, format, std::string("fuzz.") + extension(format), options);
+            mesh = parseMesh(bytes, format, std::string("fuzz.") + meshFormatName(format), options);
         }
         check(mesh);
     } catch (const Error& e) {
