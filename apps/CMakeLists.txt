@@ -55,8 +55,9 @@ function(blobtree_add_cli_plugin name adapter)
         LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:blobtree>
         INSTALL_RPATH_USE_LINK_PATH ON)
     target_link_options(blobtree_cli_${name} PRIVATE -Wl,--exclude-libs,ALL -Wl,--as-needed)
-    # Every symbol resolved at link time (a sanitizer's runtime may be left to the executable)
-    if(NOT BLOBTREE_SANITIZE)
+    # Every symbol resolved at link time (a sanitizer's runtime, or that of the fuzzers'
+    # coverage instrumentation, may be left to the executable)
+    if(NOT BLOBTREE_SANITIZE AND NOT BLOBTREE_FUZZ)
         target_link_options(blobtree_cli_${name} PRIVATE -Wl,--no-undefined)
     endif()
     add_dependencies(blobtree blobtree_cli_${name})
