@@ -24,6 +24,14 @@ set_property(CACHE BLOBTREE_THREADS PROPERTY STRINGS tbb std)
 if(NOT BLOBTREE_THREADS MATCHES "^(tbb|std)$")
     message(FATAL_ERROR "BLOBTREE_THREADS must be tbb or std, not '${BLOBTREE_THREADS}'")
 endif()
+# libFuzzer targets fuzz_<name> in fuzz/ (clang only; docs/FUZZING.md). The libraries are
+# instrumented for coverage (-fsanitize=fuzzer-no-link); combine with BLOBTREE_SANITIZE.
+option(BLOBTREE_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
+if(BLOBTREE_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "BLOBTREE_FUZZ=ON needs clang's libFuzzer, but the C++ compiler is "
+                        "${CMAKE_CXX_COMPILER_ID} (${CMAKE_CXX_COMPILER}). Configure a new build "
+                        "directory with CC=clang CXX=clang++, or set BLOBTREE_FUZZ=OFF.")
+endif()
 # The optional adapters. ON requires the package: configuring fails with a message naming it
 # when it is missing. OFF builds the core, the command line (without the commands and options
 # that need the adapter) and the tests without it.
@@ -57,6 +65,10 @@ endif()
 if(BLOBTREE_BUILD_TESTS)
     enable_testing()
     add_subdirectory(tests)
+endif()
+# The fuzz targets' replay tests (ctest "fuzz:<name>") and, with BLOBTREE_FUZZ, the fuzzers
+if(BLOBTREE_BUILD_TESTS OR BLOBTREE_FUZZ)
+    add_subdirectory(fuzz)
 endif()
 if(BLOBTREE_BUILD_BENCHMARKS)
     add_subdirectory(bench)
