@@ -26,7 +26,6 @@
 #include <blobtree/polygonize/verify.h>
 #include <blobtree/raymarch/blob_intersector.h>
 #include <blobtree/tree/program.h>
-
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/resource.h>
@@ -116,7 +115,7 @@ void runThreads(int threads, const std::function<void(int)>& work) {
 
 /// Hands out [begin, end) chunks of 0 .. n to threads.
 class Chunks {
-public:
+  public:
     Chunks(std::size_t n, std::size_t chunk) : m_n(n), m_chunk(chunk) {}
     bool take(std::size_t& b, std::size_t& e) {
         b = m_next.fetch_add(m_chunk);
@@ -125,14 +124,14 @@ public:
         return true;
     }
 
-private:
+  private:
     std::atomic<std::size_t> m_next{0};
     std::size_t m_n, m_chunk;
 };
 
 /// Failure descriptions, the first few of each section, printed under its table.
 class FailureLog {
-public:
+  public:
     void add(const std::string& s) {
         std::lock_guard<std::mutex> lock(m_mutex);
         ++m_total;
@@ -144,7 +143,7 @@ public:
         for (const std::string& s : m_lines) std::printf("- %s\n", s.c_str());
     }
 
-private:
+  private:
     std::mutex m_mutex;
     std::vector<std::string> m_lines;
     std::size_t m_total = 0;
@@ -164,7 +163,9 @@ AABB solidBox(const Program& p) {
 // ---------------------------------------------------------------------------------------
 // Scenes at unit scale
 
-Vec3 rvec(StressRng& g, double r) { return Vec3(g.uniform(-r, r), g.uniform(-r, r), g.uniform(-r, r)); }
+Vec3 rvec(StressRng& g, double r) {
+    return Vec3(g.uniform(-r, r), g.uniform(-r, r), g.uniform(-r, r));
+}
 
 Tree pointsScene(const KernelSpec& k, std::uint64_t seed, int n = 8) {
     StressRng g(seed, 0);
@@ -233,10 +234,10 @@ std::vector<NamedTree> rayCases() {
     c.push_back({"box", implicit(ImplicitShape::cube(Vec3(-0.7, -0.4, -0.5), Vec3(0.6, 0.8, 0.5)))
                             .rotated(Vec3(1, 2, 3), 25)});
     c.push_back({"torus", implicit(ImplicitShape::torus(0.8, 0.25)).rotated(Vec3(1, 0, 0), 60)});
-    c.push_back({"cylinder in a box", min({implicit(ImplicitShape::cylinder(0.5)),
-                                           implicit(ImplicitShape::cube(Vec3(-1, -1, -1),
-                                                                        Vec3(1, 1, 1)))})
-                                          .rotated(Vec3(0, 1, 1), 40)});
+    c.push_back(
+        {"cylinder in a box", min({implicit(ImplicitShape::cylinder(0.5)),
+                                   implicit(ImplicitShape::cube(Vec3(-1, -1, -1), Vec3(1, 1, 1)))})
+                                  .rotated(Vec3(0, 1, 1), 40)});
     c.push_back({"superellipsoid 0.4, 1.6",
                  implicit(ImplicitShape::superellipsoid(0.4, 1.6)).scaled(Vec3(1, 0.7, 0.5))});
     c.push_back({"superellipsoid 2.5, 0.3", implicit(ImplicitShape::superellipsoid(2.5, 0.3))});
@@ -281,8 +282,8 @@ struct RayTally {
 };
 
 const int kRefSamples = 256;
-const LD kMatch = 1e-6L;    ///< a hit within this distance (x scale) of a reference crossing
-const LD kGraze = 2e-5L;    ///< crossings closer than this (x scale) to a neighbour are grazes
+const LD kMatch = 1e-6L;  ///< a hit within this distance (x scale) of a reference crossing
+const LD kGraze = 2e-5L;  ///< crossings closer than this (x scale) to a neighbour are grazes
 
 void sectionRays(const Options& o) {
     const double scales[] = {1e-6, 1e-3, 1, 1e3, 1e6};
@@ -300,8 +301,9 @@ void sectionRays(const Options& o) {
         "%.0Le x scale of it, else as false. Missed: a non-graze reference crossing before the "
         "first hit (or no hit). Error: |hit - reference| along the ray / Program::scale().\n\n",
         perScale, perScale * 5, kRefSamples, kMatch, kGraze, kMatch);
-    std::printf("| case | scale | rays | reference hits | hits | matched | missed | false hits "
-                "| grazes | thin hits found | max error / scale | seconds |\n");
+    std::printf(
+        "| case | scale | rays | reference hits | hits | matched | missed | false hits "
+        "| grazes | thin hits found | max error / scale | seconds |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     FailureLog failures;
     RayTally all;
@@ -396,16 +398,17 @@ void sectionRays(const Options& o) {
                 total.add(t);
             });
             all.add(total);
-            std::printf("| %s | %g | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %.2Le | %.1f |\n",
-                        cases[ci].name.c_str(), scale, total.rays, total.refHits, total.hits,
-                        total.matched, total.missed, total.falseHits, total.grazes,
-                        total.thinFound, total.maxError, now() - t0);
+            std::printf(
+                "| %s | %g | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %.2Le | %.1f |\n",
+                cases[ci].name.c_str(), scale, total.rays, total.refHits, total.hits, total.matched,
+                total.missed, total.falseHits, total.grazes, total.thinFound, total.maxError,
+                now() - t0);
             std::fflush(stdout);
         }
     }
     std::printf("| **all** | | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %.2Le | |\n",
-                all.rays, all.refHits, all.hits, all.matched, all.missed, all.falseHits,
-                all.grazes, all.thinFound, all.maxError);
+                all.rays, all.refHits, all.hits, all.matched, all.missed, all.falseHits, all.grazes,
+                all.thinFound, all.maxError);
     failures.print();
 }
 
@@ -422,7 +425,9 @@ LD referenceDistance(const CsgReference& ref, const Vec3& p, LD limit) {
     bool in0 = d.v > 0;
     LD gn = sqrtl(d.g[0] * d.g[0] + d.g[1] * d.g[1] + d.g[2] * d.g[2]);
     std::vector<Vec3> dirs = {Vec3::UnitX(), Vec3::UnitY(), Vec3::UnitZ()};
-    if (gn > 0) dirs.insert(dirs.begin(), Vec3(double(d.g[0] / gn), double(d.g[1] / gn), double(d.g[2] / gn)));
+    if (gn > 0)
+        dirs.insert(dirs.begin(),
+                    Vec3(double(d.g[0] / gn), double(d.g[1] / gn), double(d.g[2] / gn)));
     const int steps = 64;
     LD best = -1;
     for (const Vec3& u : dirs) {
@@ -436,8 +441,10 @@ LD referenceDistance(const CsgReference& ref, const Vec3& p, LD limit) {
                 LD a = sign * (s - limit / steps), b = sign * s;
                 for (int it = 0; it < 40; ++it) {
                     LD m = 0.5L * (a + b);
-                    if ((ref.onRay(r, m) > 0) == in0) a = m;
-                    else b = m;
+                    if ((ref.onRay(r, m) > 0) == in0)
+                        a = m;
+                    else
+                        b = m;
                 }
                 LD dist = fabsl(0.5L * (a + b));
                 if (best < 0 || dist < best) best = dist;
@@ -447,6 +454,131 @@ LD referenceDistance(const CsgReference& ref, const Vec3& p, LD limit) {
         }
     }
     return best;
+}
+
+struct MeshTally {
+    std::size_t trees = 0, unbounded = 0, empty = 0, closed = 0, watertight = 0;
+    std::size_t nonManifoldVertices = 0, misoriented = 0, flipped = 0;
+    std::size_t verts = 0, checked = 0, verifyFailed = 0, refFailed = 0, refused = 0;
+    std::size_t crashed = 0;
+    double maxVerify = 0;
+    LD maxRef = 0;
+};
+
+/// Meshes and checks RandomTrees(seed).tree(3); failures are appended to @p fails.
+MeshTally meshTree(std::uint64_t seed, int resolution, std::vector<std::string>& fails) {
+    testing::RandomTrees rt(seed);
+    Tree tree = rt.tree(3);
+    MeshTally t;
+    t.trees = 1;
+    try {
+        Program prog = compile(tree);
+        if (!prog.bounds().isFinite()) {
+            t.unbounded = 1;
+        } else {
+            MarchingCubesOptions mo;
+            mo.grid.resolution = resolution;
+            mo.grid.threads = 1;
+            Real h = resolveVoxelSize(prog, mo.grid);
+            IndexedMesh mesh = marchingCubes(prog, mo);
+            if (mesh.empty()) {
+                t.empty = 1;
+            } else {
+                t.closed = 1;
+                MeshTopology topo = analyzeMesh(mesh);
+                bool tight = topo.boundaryEdges == 0 && topo.nonManifoldEdges == 0;
+                t.watertight = tight;
+                t.nonManifoldVertices = topo.nonManifoldVertices;
+                t.misoriented = topo.misorientedEdges;
+                if (!tight)
+                    fails.push_back(fmt("seed %llu: %zu boundary, %zu non-manifold edges",
+                                        (unsigned long long)seed, topo.boundaryEdges,
+                                        topo.nonManifoldEdges));
+                VerifyOptions vo;
+                vo.rays = 64;
+                vo.centroids = false;
+                vo.threads = 1;
+                VerifyReport vr = verifyMesh(prog, mesh, vo);
+                t.verts = mesh.points.size();
+                t.verifyFailed = vr.vertexDistance.failed;
+                t.flipped = vr.flippedTriangles;
+                t.maxVerify = vr.vertexDistance.max / h;
+                CsgReference ref(tree, prog.params());
+                std::size_t stride = std::max<std::size_t>(1, mesh.points.size() / 2000);
+                for (std::size_t k = 0; k < mesh.points.size(); k += stride) {
+                    ++t.checked;
+                    LD d = referenceDistance(ref, mesh.points[k], 2 * LD(h));
+                    if (d < 0) {
+                        Dual gd = ref.gradient(mesh.points[k]);
+                        LD gn = sqrtl(gd.g[0] * gd.g[0] + gd.g[1] * gd.g[1] + gd.g[2] * gd.g[2]);
+                        Evaluator ev(prog);
+                        Vec3 gl;
+                        Real fl = ev.valueAndGradient(mesh.points[k], gl);
+                        ++t.refFailed;
+                        fails.push_back(fmt("seed %llu: vertex %zu ", (unsigned long long)seed, k) +
+                                        vec17(mesh.points[k]) +
+                                        fmt(": no reference surface within 2 voxels "
+                                            "(reference g %.3Le, |grad g| %.3Le; "
+                                            "library f - iso %.3e, |grad f| %.3e)",
+                                            gd.v, gn, fl - prog.params().iso, gl.norm()));
+                    } else {
+                        t.maxRef = std::max(t.maxRef, d / LD(h));
+                    }
+                }
+            }
+        }
+    } catch (const std::exception& ex) {
+        t.refused = 1;
+        fails.push_back(fmt("seed %llu: %s", (unsigned long long)seed, ex.what()));
+    }
+    return t;
+}
+
+/// meshTree in a forked child (a crash there is counted, not fatal): the tally and the
+/// failure lines come back through a pipe.
+MeshTally meshTreeInChild(std::uint64_t seed, int resolution, std::vector<std::string>& fails) {
+    int fds[2];
+    MeshTally t;
+    t.trees = 1;
+    if (pipe(fds) != 0) {
+        t.crashed = 1;
+        fails.push_back(fmt("seed %llu: pipe failed", (unsigned long long)seed));
+        return t;
+    }
+    pid_t pid = fork();
+    if (pid == 0) {
+        ::close(fds[0]);
+        std::vector<std::string> f;
+        MeshTally r = meshTree(seed, resolution, f);
+        std::string out(reinterpret_cast<const char*>(&r), sizeof r);
+        for (const std::string& line : f) out += line + "\n";
+        const char* p = out.data();
+        std::size_t left = out.size();
+        while (left > 0) {
+            ssize_t k = ::write(fds[1], p, left);
+            if (k <= 0) break;
+            p += k, left -= std::size_t(k);
+        }
+        _exit(0);
+    }
+    ::close(fds[1]);
+    std::string in;
+    char buf[4096];
+    ssize_t k;
+    while ((k = ::read(fds[0], buf, sizeof buf)) > 0) in.append(buf, std::size_t(k));
+    ::close(fds[0]);
+    int st = 0;
+    waitpid(pid, &st, 0);
+    if (WIFSIGNALED(st) || in.size() < sizeof t) {
+        t.crashed = 1;
+        fails.push_back(fmt("seed %llu: the child crashed (signal %d)", (unsigned long long)seed,
+                            WIFSIGNALED(st) ? WTERMSIG(st) : 0));
+        return t;
+    }
+    std::memcpy(&t, in.data(), sizeof t);
+    std::istringstream rest(in.substr(sizeof t));
+    for (std::string line; std::getline(rest, line);) fails.push_back(line);
+    return t;
 }
 
 void sectionMeshes(const Options& o) {
@@ -464,13 +596,7 @@ void sectionMeshes(const Options& o) {
         "lines through the vertex along its gradient and the three axes (search to 2 voxels, "
         "40 bisections; at most 2000 vertices a mesh, evenly strided).\n\n",
         trees, trees, resolution);
-    struct Tally {
-        std::size_t trees = 0, unbounded = 0, empty = 0, closed = 0, watertight = 0;
-        std::size_t nonManifoldVertices = 0, misoriented = 0, flipped = 0;
-        std::size_t verts = 0, checked = 0, verifyFailed = 0, refFailed = 0, refused = 0;
-        double maxVerify = 0;
-        LD maxRef = 0;
-    } total;
+    MeshTally total;
     std::mutex mutex;
     FailureLog failures;
     Chunks chunks(trees, 1);
@@ -479,71 +605,9 @@ void sectionMeshes(const Options& o) {
         std::size_t b, e;
         while (chunks.take(b, e)) {
             std::uint64_t seed = b + 1;
-            testing::RandomTrees rt(seed);
-            Tree tree = rt.tree(3);
-            Tally t;
-            t.trees = 1;
-            try {
-                Program prog = compile(tree);
-                if (!prog.bounds().isFinite()) {
-                    t.unbounded = 1;
-                } else {
-                    MarchingCubesOptions mo;
-                    mo.grid.resolution = resolution;
-                    mo.grid.threads = 1;
-                    Real h = resolveVoxelSize(prog, mo.grid);
-                    IndexedMesh mesh = marchingCubes(prog, mo);
-                    if (mesh.empty()) {
-                        t.empty = 1;
-                    } else {
-                        t.closed = 1;
-                        MeshTopology topo = analyzeMesh(mesh);
-                        bool tight = topo.boundaryEdges == 0 && topo.nonManifoldEdges == 0;
-                        t.watertight = tight;
-                        t.nonManifoldVertices = topo.nonManifoldVertices;
-                        t.misoriented = topo.misorientedEdges;
-                        if (!tight)
-                            failures.add(fmt("seed %llu: %zu boundary, %zu non-manifold edges",
-                                             (unsigned long long)seed, topo.boundaryEdges,
-                                             topo.nonManifoldEdges));
-                        VerifyOptions vo;
-                        vo.rays = 64;
-                        vo.centroids = false;
-                        vo.threads = 1;
-                        VerifyReport vr = verifyMesh(prog, mesh, vo);
-                        t.verts = mesh.points.size();
-                        t.verifyFailed = vr.vertexDistance.failed;
-                        t.flipped = vr.flippedTriangles;
-                        t.maxVerify = vr.vertexDistance.max / h;
-                        CsgReference ref(tree, prog.params());
-                        std::size_t stride = std::max<std::size_t>(1, mesh.points.size() / 2000);
-                        for (std::size_t k = 0; k < mesh.points.size(); k += stride) {
-                            ++t.checked;
-                            LD d = referenceDistance(ref, mesh.points[k], 2 * LD(h));
-                            if (d < 0) {
-                                Dual gd = ref.gradient(mesh.points[k]);
-                                LD gn = sqrtl(gd.g[0] * gd.g[0] + gd.g[1] * gd.g[1] + gd.g[2] * gd.g[2]);
-                                Evaluator ev(prog);
-                                Vec3 gl;
-                                Real fl = ev.valueAndGradient(mesh.points[k], gl);
-                                ++t.refFailed;
-                                failures.add(fmt("seed %llu: vertex %zu ", (unsigned long long)seed,
-                                                 k) +
-                                             vec17(mesh.points[k]) +
-                                             fmt(": no reference surface within 2 voxels "
-                                                 "(reference g %.3Le, |grad g| %.3Le; "
-                                                 "library f - iso %.3e, |grad f| %.3e)",
-                                                 gd.v, gn, fl - prog.params().iso, gl.norm()));
-                            } else {
-                                t.maxRef = std::max(t.maxRef, d / LD(h));
-                            }
-                        }
-                    }
-                }
-            } catch (const std::exception& ex) {
-                t.refused = 1;
-                failures.add(fmt("seed %llu: %s", (unsigned long long)seed, ex.what()));
-            }
+            std::vector<std::string> fails;
+            MeshTally t = meshTreeInChild(seed, resolution, fails);
+            for (const std::string& f : fails) failures.add(f);
             std::lock_guard<std::mutex> lock(mutex);
             total.trees += t.trees, total.unbounded += t.unbounded, total.empty += t.empty;
             total.closed += t.closed, total.watertight += t.watertight;
@@ -551,7 +615,7 @@ void sectionMeshes(const Options& o) {
             total.misoriented += t.misoriented, total.flipped += t.flipped;
             total.verts += t.verts, total.checked += t.checked;
             total.verifyFailed += t.verifyFailed, total.refFailed += t.refFailed;
-            total.refused += t.refused;
+            total.refused += t.refused, total.crashed += t.crashed;
             total.maxVerify = std::max(total.maxVerify, t.maxVerify);
             total.maxRef = std::max(total.maxRef, t.maxRef);
         }
@@ -559,7 +623,8 @@ void sectionMeshes(const Options& o) {
     std::printf("| what | count |\n|---|---|\n");
     std::printf("| trees | %zu |\n| unbounded solid (skipped) | %zu |\n| empty mesh | %zu |\n",
                 total.trees, total.unbounded, total.empty);
-    std::printf("| exceptions | %zu |\n", total.refused);
+    std::printf("| exceptions | %zu |\n| crashes (each tree runs in a child process) | %zu |\n",
+                total.refused, total.crashed);
     std::printf("| closed surfaces meshed | %zu |\n| watertight | %zu |\n", total.closed,
                 total.watertight);
     std::printf("| non-manifold vertices (all meshes) | %zu |\n", total.nonManifoldVertices);
@@ -585,42 +650,57 @@ std::vector<NamedTree> lipschitzCases() {
         const char* name;
         KernelSpec k;
     };
-    const K kernels[] = {{"wyvill", KernelSpec::wyvill()},        {"poly 1", KernelSpec::poly(1)},
-                         {"poly 2", KernelSpec::poly(2)},         {"poly 3", KernelSpec::poly(3)},
-                         {"poly 8", KernelSpec::poly(8)},         {"metaball", KernelSpec::metaball()},
-                         {"blinn 1", KernelSpec::blinn(1)},       {"blinn 6", KernelSpec::blinn(6)},
+    const K kernels[] = {{"wyvill", KernelSpec::wyvill()},
+                         {"poly 1", KernelSpec::poly(1)},
+                         {"poly 2", KernelSpec::poly(2)},
+                         {"poly 3", KernelSpec::poly(3)},
+                         {"poly 8", KernelSpec::poly(8)},
+                         {"metaball", KernelSpec::metaball()},
+                         {"blinn 1", KernelSpec::blinn(1)},
+                         {"blinn 6", KernelSpec::blinn(6)},
                          {"inverse square", KernelSpec::inverseSquare()}};
-    for (const K& k : kernels) c.push_back({std::string("point, ") + k.name, point(o, 0.8, 1, k.k)});
-    const std::vector<Vec3> poly = {{0, 0, 0}, {1, 0, 0}, {1, 0.4, 0}, {0.4, 0.4, 0}, {0.4, 1, 0}, {0, 1, 0}};
+    for (const K& k : kernels)
+        c.push_back({std::string("point, ") + k.name, point(o, 0.8, 1, k.k)});
+    const std::vector<Vec3> poly = {{0, 0, 0},     {1, 0, 0},   {1, 0.4, 0},
+                                    {0.4, 0.4, 0}, {0.4, 1, 0}, {0, 1, 0}};
     c.push_back({"segment, wyvill", segment(Vec3(-0.5, 0, 0), Vec3(0.7, 0.2, 0), 0.6)});
-    c.push_back({"triangle, poly 3", triangle(o, Vec3(1, 0.1, 0), Vec3(0.2, 0.8, 0.3), 0.5, 1, KernelSpec::poly(3))});
+    c.push_back({"triangle, poly 3",
+                 triangle(o, Vec3(1, 0.1, 0), Vec3(0.2, 0.8, 0.3), 0.5, 1, KernelSpec::poly(3))});
     c.push_back({"polygon (L), metaball", polygon(poly, 0.4, 1, KernelSpec::metaball())});
     c.push_back({"circle, blinn 3", circle(o, Vec3(0, 1, 0.2), 0.7, 0.3, 1, KernelSpec::blinn(3))});
     c.push_back({"box, wyvill", box(Vec3(-0.5, -0.3, -0.2), Vec3(0.4, 0.3, 0.2), 0.4)});
     c.push_back({"point, negative strength", point(o, 0.8, -1.5)});
     c.push_back({"sphere", implicit(ImplicitShape::sphere(Vec3(0.1, 0, 0), 0.8))});
-    c.push_back({"cube", implicit(ImplicitShape::cube(Vec3(-0.6, -0.5, -0.4), Vec3(0.5, 0.4, 0.6)))});
+    c.push_back(
+        {"cube", implicit(ImplicitShape::cube(Vec3(-0.6, -0.5, -0.4), Vec3(0.5, 0.4, 0.6)))});
     c.push_back({"torus", implicit(ImplicitShape::torus(0.8, 0.25))});
     c.push_back({"cylinder", implicit(ImplicitShape::cylinder(0.5))});
     c.push_back({"superellipsoid 0.4, 1.6", implicit(ImplicitShape::superellipsoid(0.4, 1.6))});
     c.push_back({"superellipsoid 2.5, 0.3", implicit(ImplicitShape::superellipsoid(2.5, 0.3))});
     c.push_back({"supertoroid", implicit(ImplicitShape::supertoroid(0.8, 0.3, 0.6, 1.5))});
     c.push_back({"ratioquadric", implicit(ImplicitShape::ratioquadric(0.3, 0.6, 0.9))});
-    Tree a = point(Vec3(-0.3, 0, 0), 0.8), b = segment(Vec3(0, -0.4, 0), Vec3(0.5, 0.5, 0.1), 0.5, 1, KernelSpec::poly(2));
+    Tree a = point(Vec3(-0.3, 0, 0), 0.8),
+         b = segment(Vec3(0, -0.4, 0), Vec3(0.5, 0.5, 0.1), 0.5, 1, KernelSpec::poly(2));
     c.push_back({"sum", sum({a, b, point(Vec3(0.2, 0.3, 0), 0.4, -0.7)})});
     c.push_back({"max", max({a, b})});
     c.push_back({"min", min({a, b})});
     c.push_back({"difference", difference(a, b)});
-    c.push_back({"max(sphere, cube)", max({implicit(ImplicitShape::sphere(o, 0.6)),
-                                           implicit(ImplicitShape::cube(Vec3(0, 0, 0), Vec3(0.8, 0.8, 0.8)))})});
-    c.push_back({"transform, scale (0.2, 1, 4), point",
-                 a.transformed(Affine::rotation(Vec3(1, 1, 0), 30) * Affine::scaling(Vec3(0.2, 1, 4)))});
-    c.push_back({"transform, scale (5, 0.3, 1), segment",
-                 b.transformed(Affine::scaling(Vec3(5, 0.3, 1)) * Affine::rotation(Vec3(0, 1, 2), 70))});
-    c.push_back({"transform, scale (0.1, 2, 1), torus",
-                 implicit(ImplicitShape::torus(0.8, 0.25)).transformed(Affine::scaling(Vec3(0.1, 2, 1)))});
-    c.push_back({"nested transforms, sum", sum({a.scaled(Vec3(3, 1, 0.5)), b.scaled(Vec3(0.25, 2, 1)).rotated(Vec3(0, 0, 1), 45)})
-                                               .transformed(Affine::scaling(Vec3(1, 0.3, 2)))});
+    c.push_back({"max(sphere, cube)",
+                 max({implicit(ImplicitShape::sphere(o, 0.6)),
+                      implicit(ImplicitShape::cube(Vec3(0, 0, 0), Vec3(0.8, 0.8, 0.8)))})});
+    c.push_back(
+        {"transform, scale (0.2, 1, 4), point",
+         a.transformed(Affine::rotation(Vec3(1, 1, 0), 30) * Affine::scaling(Vec3(0.2, 1, 4)))});
+    c.push_back(
+        {"transform, scale (5, 0.3, 1), segment",
+         b.transformed(Affine::scaling(Vec3(5, 0.3, 1)) * Affine::rotation(Vec3(0, 1, 2), 70))});
+    c.push_back(
+        {"transform, scale (0.1, 2, 1), torus",
+         implicit(ImplicitShape::torus(0.8, 0.25)).transformed(Affine::scaling(Vec3(0.1, 2, 1)))});
+    c.push_back(
+        {"nested transforms, sum",
+         sum({a.scaled(Vec3(3, 1, 0.5)), b.scaled(Vec3(0.25, 2, 1)).rotated(Vec3(0, 0, 1), 45)})
+             .transformed(Affine::scaling(Vec3(1, 0.3, 2)))});
     return c;
 }
 
@@ -631,15 +711,17 @@ void sectionLipschitz(const Options& o) {
         "%zu points per row. Global: points uniform in the support box (the field is 0 outside; "
         "grown by 10%%) or, without compact support, in the solid's bounds (finite bounds only; "
         "Program::lipschitz() holds there; rows without either have no finite global bound and are "
-        "audited per box in [-2, 2]^3 or their extent), |grad f| by Evaluator::valueAndGradient against "
+        "audited per box in [-2, 2]^3 or their extent), |grad f| by Evaluator::valueAndGradient "
+        "against "
         "Program::lipschitz(). Central differences: every 16th of those points, the long double "
         "reference (csg_reference.h) at +-1e-6 x scale on each axis. Per box: boxes of side "
         "10^U(-4, 0) x scale at uniform points (64 points in each), |grad f| against "
         "Evaluator::lipschitz(box). A violation is a ratio above 1 + 1e-9 (analytic) or 1 + "
         "1e-4 (differences).\n\n",
         n);
-    std::printf("| node | global bound | max ratio (analytic) | max ratio (differences) | per-box "
-                "max ratio | violations | seconds |\n|---|---|---|---|---|---|---|\n");
+    std::printf(
+        "| node | global bound | max ratio (analytic) | max ratio (differences) | per-box "
+        "max ratio | violations | seconds |\n|---|---|---|---|---|---|---|\n");
     FailureLog failures;
     std::size_t allViolations = 0;
     for (const NamedTree& c : lipschitzCases()) {
@@ -647,10 +729,10 @@ void sectionLipschitz(const Options& o) {
         Program prog = compile(c.tree);
         CsgReference ref(c.tree, prog.params());
         Real L = prog.lipschitz(), S = prog.scale();
-        AABB dom = prog.support().isFinite() ? grown(prog.support(), 0.1)
+        AABB dom = prog.support().isFinite()  ? grown(prog.support(), 0.1)
                    : prog.bounds().isFinite() ? prog.bounds()
-                   : prog.extent().isFinite()  ? grown(prog.extent(), 0.25)
-                                               : AABB::around(Vec3::Zero(), 2);
+                   : prog.extent().isFinite() ? grown(prog.extent(), 0.25)
+                                              : AABB::around(Vec3::Zero(), 2);
         bool global = std::isfinite(L) && (prog.support().isFinite() || prog.bounds().isFinite());
         struct T {
             double ratio = 0, cdRatio = 0, boxRatio = 0;
@@ -684,13 +766,14 @@ void sectionLipschitz(const Options& o) {
                                 Ray r2(p, dk);
                                 gc[k] = (ref.onRay(r2, h) - ref.onRay(r2, -h)) / (2 * h);
                             }
-                            double rc = double(sqrtl(gc[0] * gc[0] + gc[1] * gc[1] + gc[2] * gc[2])) / L;
+                            double rc =
+                                double(sqrtl(gc[0] * gc[0] + gc[1] * gc[1] + gc[2] * gc[2])) / L;
                             t.cdRatio = std::max(t.cdRatio, rc);
                             if (!(rc <= 1 + 1e-4)) {
                                 ++t.violations;
                                 failures.add(c.name + ": central differences " + num17(rc * L) +
-                                             " at " + vec17(p) + ", Program::lipschitz() = " +
-                                             num17(L));
+                                             " at " + vec17(p) +
+                                             ", Program::lipschitz() = " + num17(L));
                             }
                         }
                     }
@@ -747,8 +830,9 @@ void sectionOffsets(const Options& o) {
         "of its origin. Wrong side: the reference g at the offset origin has the sign of the "
         "side the ray leaves.\n\n",
         perScale, kNear);
-    std::printf("| case | scale | primary hits | secondary rays | self-hits | any-hit near | "
-                "wrong side |\n|---|---|---|---|---|---|---|\n");
+    std::printf(
+        "| case | scale | primary hits | secondary rays | self-hits | any-hit near | "
+        "wrong side |\n|---|---|---|---|---|---|---|\n");
     FailureLog failures;
     std::size_t allSelf = 0, allSecondary = 0;
     std::vector<NamedTree> cases = rayCases();
@@ -788,10 +872,12 @@ void sectionOffsets(const Options& o) {
                             bool near = got && LD(h2.t) <= kNear * L;
                             if (near) {
                                 ++tself;
-                                failures.add(fmt("%s at scale %g: primary o = ", cases[ci].name.c_str(), scale) +
-                                             vec17(r.o) + ", d = " + vec17(r.d) + "; secondary o = " +
-                                             vec17(s.o) + ", d = " + vec17(d) + ", hit t = " + num17(h2.t) +
-                                             fmt(", g(origin) = %.3Le", g0));
+                                failures.add(
+                                    fmt("%s at scale %g: primary o = ", cases[ci].name.c_str(),
+                                        scale) +
+                                    vec17(r.o) + ", d = " + vec17(r.d) +
+                                    "; secondary o = " + vec17(s.o) + ", d = " + vec17(d) +
+                                    ", hit t = " + num17(h2.t) + fmt(", g(origin) = %.3Le", g0));
                             }
                             if (outward && isect.anyHit(s, 0, double(kNear * L))) ++tany;
                         }
@@ -814,11 +900,11 @@ void sectionOffsets(const Options& o) {
 // Child processes
 
 struct RunResult {
-    int status = 0;          ///< exit status, or -1 if killed by a signal
+    int status = 0;  ///< exit status, or -1 if killed by a signal
     int signal = 0;
     double seconds = 0;
     long maxRssKb = 0;
-    std::string err;         ///< standard error
+    std::string err;  ///< standard error
 };
 
 /// Runs @p args (argv[0] the program) with stdin from @p in (or /dev/null), stdout to
@@ -885,7 +971,7 @@ struct BadCase {
     std::string group, name;
     std::vector<std::string> args;  ///< after the executable
     std::string stdinPath;
-    std::string output;             ///< must not exist afterwards ("" : none)
+    std::string output;  ///< must not exist afterwards ("" : none)
 };
 
 void sectionBadInput(const Options& o) {
@@ -893,39 +979,60 @@ void sectionBadInput(const Options& o) {
     const std::string d = o.dir + "/stress_bad";
     ::mkdir(d.c_str(), 0755);
     const std::string good = d + "/good.json";
-    writeFile(good, R"({"root": {"type": "sum", "children": [{"type": "point", "center": [0,0,0], "radius": 1}, {"type": "point", "center": [0.6,0,0], "radius": 0.8}]}})");
+    writeFile(
+        good,
+        R"({"root": {"type": "sum", "children": [{"type": "point", "center": [0,0,0], "radius": 1}, {"type": "point", "center": [0.6,0,0], "radius": 0.8}]}})");
     std::vector<BadCase> cases;
     const std::string out = d + "/out.ply";
     // Scenes of tests/scene/bad_cases.h, meshed
     int idx = 0;
-#define BLOBTREE_STRESS_BAD(name, json, path, reason)                                     \
-    {                                                                                     \
-        std::string f = d + "/bad_" + std::to_string(idx++) + ".json";                   \
-        writeFile(f, json);                                                               \
-        cases.push_back({"scene (bad_cases.h)", name, {"mesh", f, "-o", out, "--resolution", "8", "--quiet"}, "", out}); \
+#define BLOBTREE_STRESS_BAD(name, json, path, reason)                            \
+    {                                                                            \
+        std::string f = d + "/bad_" + std::to_string(idx++) + ".json";           \
+        writeFile(f, json);                                                      \
+        cases.push_back({"scene (bad_cases.h)",                                  \
+                         name,                                                   \
+                         {"mesh", f, "-o", out, "--resolution", "8", "--quiet"}, \
+                         "",                                                     \
+                         out});                                                  \
     }
     BLOBTREE_BAD_SCENES(BLOBTREE_STRESS_BAD)
 #undef BLOBTREE_STRESS_BAD
     // Values and structure
     const std::pair<const char*, std::string> scenes[] = {
-        {"negative radius in a deep child", R"({"root": {"type": "max", "children": [{"type": "sum", "children": [{"type": "point", "center": [0,0,0], "radius": -0.5}]}]}})"},
+        {"negative radius in a deep child",
+         R"({"root": {"type": "max", "children": [{"type": "sum", "children": [{"type": "point", "center": [0,0,0], "radius": -0.5}]}]}})"},
         {"negative torus minor", R"({"root": {"type": "torus", "major": 1, "minor": -0.2}})"},
-        {"negative sphere radius", R"({"root": {"type": "sphere", "center": [0,0,0], "radius": -1}})"},
-        {"NaN string as number", R"({"root": {"type": "point", "center": [0,0,0], "radius": "NaN"}})"},
-        {"-Infinity literal", R"({"root": {"type": "point", "center": [0,0,-Infinity], "radius": 1}})"},
+        {"negative sphere radius",
+         R"({"root": {"type": "sphere", "center": [0,0,0], "radius": -1}})"},
+        {"NaN string as number",
+         R"({"root": {"type": "point", "center": [0,0,0], "radius": "NaN"}})"},
+        {"-Infinity literal",
+         R"({"root": {"type": "point", "center": [0,0,-Infinity], "radius": 1}})"},
         {"huge exponent", R"({"root": {"type": "point", "center": [0,0,0], "radius": 1e-400}})"},
         {"cube lo above hi", R"({"root": {"type": "cube", "lo": [1,1,1], "hi": [0,0,0]}})"},
-        {"non-coplanar polygon", R"({"root": {"type": "polygon", "vertices": [[0,0,0],[1,0,0],[1,1,0],[0,1,1]], "radius": 0.5}})"},
-        {"polygon with 2 vertices", R"({"root": {"type": "polygon", "vertices": [[0,0,0],[1,0,0]], "radius": 0.5}})"},
-        {"collinear polygon", R"({"root": {"type": "polygon", "vertices": [[0,0,0],[1,0,0],[2,0,0],[3,0,0]], "radius": 0.5}})"},
-        {"circle zero normal", R"({"root": {"type": "circle", "center": [0,0,0], "normal": [0,0,0], "circle_radius": 1, "radius": 0.3}})"},
-        {"three-ref cycle", R"({"definitions": {"a": {"type": "ref", "name": "b"}, "b": {"type": "ref", "name": "c"}, "c": {"type": "max", "children": [{"type": "ref", "name": "a"}]}}, "root": {"type": "ref", "name": "a"}})"},
-        {"ref to itself at the root", R"({"definitions": {"a": {"type": "ref", "name": "a"}}, "root": {"type": "ref", "name": "a"}})"},
-        {"scale NaN string", R"({"root": {"type": "transform", "scale": [1,"nan",1], "child": {"type": "sphere", "center": [0,0,0], "radius": 1}}})"},
-        {"nearly singular scale 1e-300", R"({"root": {"type": "transform", "scale": [1,1e-300,1], "child": {"type": "sphere", "center": [0,0,0], "radius": 1}}})"},
-        {"image width 0", R"({"root": {"type": "sphere", "center": [0,0,0], "radius": 1}, "image": {"width": 0, "height": 10}})"},
-        {"camera eye at target", R"({"root": {"type": "sphere", "center": [0,0,0], "radius": 1}, "camera": {"eye": [0,0,0], "target": [0,0,0], "up": [0,1,0], "fov_deg": 40}})"},
-        {"fov 180", R"({"root": {"type": "sphere", "center": [0,0,0], "radius": 1}, "camera": {"eye": [0,0,5], "target": [0,0,0], "up": [0,1,0], "fov_deg": 180}})"},
+        {"non-coplanar polygon",
+         R"({"root": {"type": "polygon", "vertices": [[0,0,0],[1,0,0],[1,1,0],[0,1,1]], "radius": 0.5}})"},
+        {"polygon with 2 vertices",
+         R"({"root": {"type": "polygon", "vertices": [[0,0,0],[1,0,0]], "radius": 0.5}})"},
+        {"collinear polygon",
+         R"({"root": {"type": "polygon", "vertices": [[0,0,0],[1,0,0],[2,0,0],[3,0,0]], "radius": 0.5}})"},
+        {"circle zero normal",
+         R"({"root": {"type": "circle", "center": [0,0,0], "normal": [0,0,0], "circle_radius": 1, "radius": 0.3}})"},
+        {"three-ref cycle",
+         R"({"definitions": {"a": {"type": "ref", "name": "b"}, "b": {"type": "ref", "name": "c"}, "c": {"type": "max", "children": [{"type": "ref", "name": "a"}]}}, "root": {"type": "ref", "name": "a"}})"},
+        {"ref to itself at the root",
+         R"({"definitions": {"a": {"type": "ref", "name": "a"}}, "root": {"type": "ref", "name": "a"}})"},
+        {"scale NaN string",
+         R"({"root": {"type": "transform", "scale": [1,"nan",1], "child": {"type": "sphere", "center": [0,0,0], "radius": 1}}})"},
+        {"nearly singular scale 1e-300",
+         R"({"root": {"type": "transform", "scale": [1,1e-300,1], "child": {"type": "sphere", "center": [0,0,0], "radius": 1}}})"},
+        {"image width 0",
+         R"({"root": {"type": "sphere", "center": [0,0,0], "radius": 1}, "image": {"width": 0, "height": 10}})"},
+        {"camera eye at target",
+         R"({"root": {"type": "sphere", "center": [0,0,0], "radius": 1}, "camera": {"eye": [0,0,0], "target": [0,0,0], "up": [0,1,0], "fov_deg": 40}})"},
+        {"fov 180",
+         R"({"root": {"type": "sphere", "center": [0,0,0], "radius": 1}, "camera": {"eye": [0,0,5], "target": [0,0,0], "up": [0,1,0], "fov_deg": 180}})"},
         {"root is null", R"({"root": null})"},
         {"nesting 2000 arrays", std::string(2000, '[') + std::string(2000, ']')},
         {"binary garbage", std::string("\x00\x01\x02\xff\xfe{", 6)},
@@ -933,11 +1040,18 @@ void sectionBadInput(const Options& o) {
     for (const auto& s : scenes) {
         std::string f = d + "/bad_" + std::to_string(idx++) + ".json";
         writeFile(f, s.second);
-        cases.push_back({"scene (values, refs)", s.first, {"render", f, "-o", d + "/out.png", "--width", "16", "--height", "16", "--quiet"}, "", d + "/out.png"});
+        cases.push_back(
+            {"scene (values, refs)",
+             s.first,
+             {"render", f, "-o", d + "/out.png", "--width", "16", "--height", "16", "--quiet"},
+             "",
+             d + "/out.png"});
     }
     // Truncated JSON: every example scene cut at 8 places
-    for (const char* ex : {"bracket.json", "csg_instances.json", "default.json", "figure.json", "molecule.json"}) {
-        std::ifstream in(std::string(BLOBTREE_BENCH_DIR) + "/../../examples/scenes/" + ex, std::ios::binary);
+    for (const char* ex :
+         {"bracket.json", "csg_instances.json", "default.json", "figure.json", "molecule.json"}) {
+        std::ifstream in(std::string(BLOBTREE_BENCH_DIR) + "/../../examples/scenes/" + ex,
+                         std::ios::binary);
         std::stringstream ss;
         ss << in.rdbuf();
         std::string text = ss.str();
@@ -946,15 +1060,26 @@ void sectionBadInput(const Options& o) {
             std::size_t cut = text.size() * k / 9;
             std::string f = d + "/bad_" + std::to_string(idx++) + ".json";
             writeFile(f, text.substr(0, cut));
-            cases.push_back({"truncated JSON", fmt("%s cut at byte %zu", ex, cut), {"mesh", f, "-o", out, "--resolution", "8", "--quiet"}, "", out});
+            cases.push_back({"truncated JSON",
+                             fmt("%s cut at byte %zu", ex, cut),
+                             {"mesh", f, "-o", out, "--resolution", "8", "--quiet"},
+                             "",
+                             out});
         }
     }
     // CSV rows of eval and trace
     const std::pair<const char*, const char*> pointRows[] = {
-        {"two columns", "1,2\n"},          {"four columns", "1,2,3,4\n"}, {"letters after a good row", "0,0,0\na,b,c\n"},
-        {"nan", "nan,0,0\n"},              {"inf", "0,inf,0\n"},          {"overflow", "1e400,0,0\n"},
-        {"empty field", "1,,3\n"},         {"trailing comma", "1,2,3,\n"}, {"garbage after a number", "1x,2,3\n"},
-        {"good row then bad row", "0,0,0\n1,2\n"}, {"semicolons after a good row", "0,0,0\n1;2;3\n"},
+        {"two columns", "1,2\n"},
+        {"four columns", "1,2,3,4\n"},
+        {"letters after a good row", "0,0,0\na,b,c\n"},
+        {"nan", "nan,0,0\n"},
+        {"inf", "0,inf,0\n"},
+        {"overflow", "1e400,0,0\n"},
+        {"empty field", "1,,3\n"},
+        {"trailing comma", "1,2,3,\n"},
+        {"garbage after a number", "1x,2,3\n"},
+        {"good row then bad row", "0,0,0\n1,2\n"},
+        {"semicolons after a good row", "0,0,0\n1;2;3\n"},
         {"row of spaces after a good row", "0,0,0\n  ,  ,  \n"}};
     for (const auto& row : pointRows) {
         std::string f = d + "/points_" + std::to_string(idx++) + ".csv";
@@ -964,10 +1089,14 @@ void sectionBadInput(const Options& o) {
         cases.push_back({"eval CSV (stdin)", row.first, {"eval", good, "--points", "-"}, f, ""});
     }
     const std::pair<const char*, const char*> rayRows[] = {
-        {"five columns", "0,0,5,0,0\n"},     {"seven columns", "0,0,5,0,0,-1,0\n"},
-        {"zero direction", "0,0,5,0,0,0\n"}, {"nan direction", "0,0,5,0,nan,-1\n"},
-        {"inf origin", "inf,0,5,0,0,-1\n"},  {"letters after a good row", "0,0,5,0,0,-1\no,o,o,d,d,d\n"},
-        {"bad second row", "0,0,5,0,0,-1\n0,0,5\n"}, {"1e400", "0,0,1e400,0,0,-1\n"}};
+        {"five columns", "0,0,5,0,0\n"},
+        {"seven columns", "0,0,5,0,0,-1,0\n"},
+        {"zero direction", "0,0,5,0,0,0\n"},
+        {"nan direction", "0,0,5,0,nan,-1\n"},
+        {"inf origin", "inf,0,5,0,0,-1\n"},
+        {"letters after a good row", "0,0,5,0,0,-1\no,o,o,d,d,d\n"},
+        {"bad second row", "0,0,5,0,0,-1\n0,0,5\n"},
+        {"1e400", "0,0,1e400,0,0,-1\n"}};
     for (const auto& row : rayRows) {
         std::string f = d + "/rays_" + std::to_string(idx++) + ".csv";
         writeFile(f, row.second);
@@ -981,17 +1110,23 @@ void sectionBadInput(const Options& o) {
     std::vector<std::pair<std::string, std::vector<std::string>>> opts = {
         {"missing scene file", {"render", d + "/nonexistent.json", "-o", png, "--quiet"}},
         {"scene is a directory", {"render", d, "-o", png, "--quiet"}},
-        {"output in a missing directory", {"render", good, "-o", d + "/missing/o.png", "--width", "8", "--height", "8", "--quiet"}},
-        {"output is a directory", {"mesh", good, "-o", d + "/adir", "--resolution", "8", "--quiet"}},
+        {"output in a missing directory",
+         {"render", good, "-o", d + "/missing/o.png", "--width", "8", "--height", "8", "--quiet"}},
+        {"output is a directory",
+         {"mesh", good, "-o", d + "/adir", "--resolution", "8", "--quiet"}},
         {"output under /proc", {"mesh", good, "-o", "/proc/o.ply", "--resolution", "8", "--quiet"}},
-        {"unknown mesh extension", {"mesh", good, "-o", d + "/o.xyz", "--resolution", "8", "--quiet"}},
+        {"unknown mesh extension",
+         {"mesh", good, "-o", d + "/o.xyz", "--resolution", "8", "--quiet"}},
         {"render width 0", {"render", good, "-o", png, "--width", "0", "--height", "8", "--quiet"}},
-        {"render width -5", {"render", good, "-o", png, "--width", "-5", "--height", "8", "--quiet"}},
-        {"render width 1e9", {"render", good, "-o", png, "--width", "1000000000", "--height", "8", "--quiet"}},
+        {"render width -5",
+         {"render", good, "-o", png, "--width", "-5", "--height", "8", "--quiet"}},
+        {"render width 1e9",
+         {"render", good, "-o", png, "--width", "1000000000", "--height", "8", "--quiet"}},
         {"render threads -1", {"render", good, "-o", png, "--threads", "-1", "--quiet"}},
         {"mesh voxel size nan", {"mesh", good, "-o", ply, "--voxel-size", "nan", "--quiet"}},
         {"mesh voxel size -1", {"mesh", good, "-o", ply, "--voxel-size", "-1", "--quiet"}},
-        {"mesh voxel size 1e-9 (too many voxels)", {"mesh", good, "-o", ply, "--voxel-size", "1e-9", "--quiet"}},
+        {"mesh voxel size 1e-9 (too many voxels)",
+         {"mesh", good, "-o", ply, "--voxel-size", "1e-9", "--quiet"}},
         {"mesh resolution -3", {"mesh", good, "-o", ply, "--resolution", "-3", "--quiet"}},
         {"mesh resolution letters", {"mesh", good, "-o", ply, "--resolution", "ten", "--quiet"}},
         {"unknown option", {"mesh", good, "-o", ply, "--resolutoin", "8", "--quiet"}},
@@ -1007,8 +1142,13 @@ void sectionBadInput(const Options& o) {
     };
     // Permissions do not stop root: the read-only directory case runs only for other users
     if (::geteuid() != 0)
-        opts.push_back({"output in a read-only directory", {"mesh", good, "-o", d + "/readonly/o.ply", "--resolution", "8", "--quiet"}});
-    writeFile(d + "/trunc.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n\x01\x02");
+        opts.push_back(
+            {"output in a read-only directory",
+             {"mesh", good, "-o", d + "/readonly/o.ply", "--resolution", "8", "--quiet"}});
+    writeFile(d + "/trunc.ply",
+              "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty "
+              "float y\nproperty float z\nelement face 1\nproperty list uchar int "
+              "vertex_indices\nend_header\n\x01\x02");
     writeFile(d + "/zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
     writeFile(d + "/range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n");
     writeFile(d + "/neg.off", "OFF\n-3 1 0\n");
@@ -1045,8 +1185,10 @@ void sectionBadInput(const Options& o) {
         } else {
             std::string e = r.err.substr(0, 300);
             for (char& ch : e)
-                if (ch == '\n') ch = ' ';
-                else if (ch == '|') ch = '/';
+                if (ch == '\n')
+                    ch = ' ';
+                else if (ch == '|')
+                    ch = '/';
             bad.push_back(fmt("%s / %s: ", c.group.c_str(), c.name.c_str()) +
                           (r.status < 0 ? fmt("signal %d", r.signal) : fmt("exit %d", r.status)) +
                           fmt(", %zu stderr lines", lines) + (noFile ? "" : ", output file left") +
@@ -1063,8 +1205,9 @@ void sectionBadInput(const Options& o) {
         "cases is two points.\n\n",
         o.cli.c_str());
     if (::geteuid() == 0)
-        std::printf("Run as root, which permissions do not stop: the read-only directory case "
-                    "is left out.\n\n");
+        std::printf(
+            "Run as root, which permissions do not stop: the read-only directory case "
+            "is left out.\n\n");
     std::printf("| inputs | tried | refused properly | not |\n|---|---|---|---|\n");
     std::size_t tried = 0, refused = 0;
     for (const Group& g : groups) {
@@ -1139,8 +1282,8 @@ void stage(FILE* f, const char* name, double t0, const std::string& result) {
 void libraryStages(FILE* f, const Tree& tree, int meshResolution, std::size_t evals) {
     double t = now();
     Program prog = compile(tree);
-    stage(f, "compile", t, fmt("%zu clauses, %zu primitives", prog.stats().clauses,
-                               prog.stats().primitives));
+    stage(f, "compile", t,
+          fmt("%zu clauses, %zu primitives", prog.stats().clauses, prog.stats().primitives));
     t = now();
     Evaluator ev(prog);
     AABB box = solidBox(prog);
@@ -1168,32 +1311,63 @@ void libraryStages(FILE* f, const Tree& tree, int meshResolution, std::size_t ev
           fmt("%zu triangles, %zu boundary edges", m.triangles.size(), topo.boundaryEdges));
 }
 
+/// The exit status of @p r, or the signal that ended it.
+std::string statusText(const RunResult& r) {
+    return r.status < 0 ? fmt("signal %d", r.signal) : fmt("%d", r.status);
+}
+
+/// The first 200 characters of @p err on one line.
+std::string oneLine(const std::string& err) {
+    std::string e = err.substr(0, 200);
+    std::replace(e.begin(), e.end(), '\n', ' ');
+    return e;
+}
+
+/// Runs each of @p cmds (blobtree's arguments) and prints a row of a table: exit, wall time,
+/// the child's peak resident memory and its standard error.
+void commandTable(const Options& o, const std::string& dir,
+                  const std::vector<std::vector<std::string>>& cmds) {
+    std::printf("| command | exit | seconds | peak RSS (MiB) | stderr |\n|---|---|---|---|---|\n");
+    for (const auto& c : cmds) {
+        std::vector<std::string> args = {o.cli};
+        args.insert(args.end(), c.begin(), c.end());
+        RunResult r = runProcess(args, dir);
+        std::printf("| `blobtree %s` | %s | %.2f | %.0f | %s |\n", c[0].c_str(),
+                    statusText(r).c_str(), r.seconds, r.maxRssKb / 1024.0, oneLine(r.err).c_str());
+    }
+}
+
 void sectionLarge(const Options& o) {
     std::printf("\n### 6. Large inputs\n\n");
     const std::string d = o.dir + "/stress_large";
     ::mkdir(d.c_str(), 0755);
     const std::size_t depth = o.quick ? 1000 : 100000;
     const std::size_t prims = o.quick ? 100000 : 10000000;
-    std::printf("Each block runs in a child process; peak RSS is the child's (getrusage / "
-                "wait4), in MiB, cumulative over its stages.\n\n");
+    std::printf(
+        "Each block runs in a child process; peak RSS is the child's (getrusage / "
+        "wait4), in MiB, cumulative over its stages.\n\n");
     // (a) deep tree, library
-    std::printf("**A %zu-deep tree** (alternating sum(point, ...) and transform(translate "
-                "1e-7, ...) nodes, %zu points in [-1, 1]^3, R 0.1), library:\n\n",
-                depth, depth / 2);
+    std::printf(
+        "**A %zu-deep tree** (alternating sum(point, ...) and transform(translate "
+        "1e-7, ...) nodes, %zu points in [-1, 1]^3, R 0.1), library:\n\n",
+        depth, depth / 2);
     std::printf("| stage | seconds | peak RSS (MiB) | result |\n|---|---|---|---|\n");
     ForkResult fr = inChild([&](FILE* f) {
         double t = now();
         StressRng g(3, 0);
         Tree tree = point(Vec3::Zero(), 0.3);
         for (std::size_t i = 1; i < depth; ++i) {
-            if (i % 2) tree = sum({point(rvec(g, 1), 0.1, 1), tree});
-            else tree = tree.translated(Vec3(1e-7, 0, 0));
+            if (i % 2)
+                tree = sum({point(rvec(g, 1), 0.1, 1), tree});
+            else
+                tree = tree.translated(Vec3(1e-7, 0, 0));
         }
         stage(f, "build", t, fmt("depth %llu", (unsigned long long)describe(tree).depth));
         libraryStages(f, tree, 32, 1000);
     });
     std::printf("%s", fr.text.c_str());
-    std::printf("| **child** | %.2f | %.0f | exit %d |\n\n", fr.seconds, fr.maxRssKb / 1024.0, fr.status);
+    std::printf("| **child** | %.2f | %.0f | exit %d |\n\n", fr.seconds, fr.maxRssKb / 1024.0,
+                fr.status);
     // (a') deep tree, command line
     {
         std::string path = d + "/deep.json";
@@ -1215,29 +1389,21 @@ void sectionLarge(const Options& o) {
             f << "}\n";
         }
         std::printf("The same tree as a scene file through the command line:\n\n");
-        std::printf("| command | exit | seconds | peak RSS (MiB) | stderr |\n|---|---|---|---|---|\n");
-        const std::vector<std::vector<std::string>> cmds = {
-            {"info", path},
-            {"mesh", path, "-o", d + "/deep.ply", "--resolution", "32", "--quiet", "--threads", "2"},
-            {"render", path, "-o", d + "/deep.png", "--width", "64", "--height", "64", "--quiet", "--threads", "2"}};
-        for (const auto& c : cmds) {
-            std::vector<std::string> args = {o.cli};
-            args.insert(args.end(), c.begin(), c.end());
-            RunResult r = runProcess(args, d);
-            std::string e = r.err.substr(0, 200);
-            std::replace(e.begin(), e.end(), '\n', ' ');
-            std::printf("| `blobtree %s` | %s | %.2f | %.0f | %s |\n", c[0].c_str(),
-                        r.status < 0 ? fmt("signal %d", r.signal).c_str() : fmt("%d", r.status).c_str(),
-                        r.seconds, r.maxRssKb / 1024.0, e.c_str());
-        }
+        commandTable(o, d,
+                     {{"info", path},
+                      {"mesh", path, "-o", d + "/deep.ply", "--resolution", "32", "--quiet",
+                       "--threads", "2"},
+                      {"render", path, "-o", d + "/deep.png", "--width", "64", "--height", "64",
+                       "--quiet", "--threads", "2"}});
         ::unlink(path.c_str());
         ::unlink((d + "/deep.ply").c_str());
         ::unlink((d + "/deep.png").c_str());
     }
     // (b) many primitives
-    std::printf("\n**%zu primitives** (points with the wyvill kernel, centres uniform in [-1, "
-                "1]^3, R 0.02 x (10^7 / n)^(1/3), strength 0.05, under one sum), library:\n\n",
-                prims);
+    std::printf(
+        "\n**%zu primitives** (points with the wyvill kernel, centres uniform in [-1, "
+        "1]^3, R 0.02 x (10^7 / n)^(1/3), strength 0.05, under one sum), library:\n\n",
+        prims);
     std::printf("| stage | seconds | peak RSS (MiB) | result |\n|---|---|---|---|\n");
     fr = inChild([&](FILE* f) {
         double t = now();
@@ -1251,7 +1417,8 @@ void sectionLarge(const Options& o) {
         libraryStages(f, tree, 64, 100000);
     });
     std::printf("%s", fr.text.c_str());
-    std::printf("| **child** | %.2f | %.0f | exit %d |\n", fr.seconds, fr.maxRssKb / 1024.0, fr.status);
+    std::printf("| **child** | %.2f | %.0f | exit %d |\n", fr.seconds, fr.maxRssKb / 1024.0,
+                fr.status);
     // (b') loading many primitives from a file
     {
         std::size_t n = prims / 100;
@@ -1271,44 +1438,41 @@ void sectionLarge(const Options& o) {
         }
         std::printf("\n%zu points as a scene file (%.0f MB) through the command line:\n\n", n,
                     double(std::ifstream(path, std::ios::ate | std::ios::binary).tellg()) / 1e6);
-        std::printf("| command | exit | seconds | peak RSS (MiB) | stderr |\n|---|---|---|---|---|\n");
-        const std::vector<std::vector<std::string>> cmds = {
-            {"info", path},
-            {"mesh", path, "-o", d + "/many.ply", "--resolution", "64", "--quiet", "--threads", "2"}};
-        for (const auto& c : cmds) {
-            std::vector<std::string> args = {o.cli};
-            args.insert(args.end(), c.begin(), c.end());
-            RunResult r = runProcess(args, d);
-            std::string e = r.err.substr(0, 200);
-            std::replace(e.begin(), e.end(), '\n', ' ');
-            std::printf("| `blobtree %s` | %s | %.2f | %.0f | %s |\n", c[0].c_str(),
-                        r.status < 0 ? fmt("signal %d", r.signal).c_str() : fmt("%d", r.status).c_str(),
-                        r.seconds, r.maxRssKb / 1024.0, e.c_str());
-        }
+        commandTable(o, d,
+                     {{"info", path},
+                      {"mesh", path, "-o", d + "/many.ply", "--resolution", "64", "--quiet",
+                       "--threads", "2"}});
         ::unlink(path.c_str());
         ::unlink((d + "/many.ply").c_str());
     }
     // (c) large images
     {
         std::string path = d + "/sphere.json";
-        writeFile(path, R"({"root": {"type": "sphere", "center": [0,0,0], "radius": 1}, "camera": {"eye": [0,0,4], "target": [0,0,0], "up": [0,1,0], "fov_deg": 40}, "lights": [{"type": "point", "position": [5,5,5], "intensity": 1.0}]})");
-        std::printf("\n**Large images**: `blobtree render` of one implicit sphere with a point "
-                    "light (shadows), --threads 2:\n\n");
-        std::printf("| size | exit | seconds | peak RSS (MiB) | PNG (MB) | stderr |\n|---|---|---|---|---|---|\n");
+        writeFile(
+            path,
+            R"({"root": {"type": "sphere", "center": [0,0,0], "radius": 1}, "camera": {"eye": [0,0,4], "target": [0,0,0], "up": [0,1,0], "fov_deg": 40}, "lights": [{"type": "point", "position": [5,5,5], "intensity": 1.0}]})");
+        std::printf(
+            "\n**Large images**: `blobtree render` of one implicit sphere with a point "
+            "light (shadows), --threads 2:\n\n");
+        std::printf(
+            "| size | exit | seconds | peak RSS (MiB) | PNG (MB) | stderr "
+            "|\n|---|---|---|---|---|---|\n");
         std::vector<std::pair<int, int>> sizes = {{4096, 4096}, {16384, 16384}};
-        if (o.quick) sizes = {{1024, 1024}, {16384, 16384}};
+        if (o.quick) sizes = {{1024, 1024}, {4096, 4096}};
         for (auto wh : sizes) {
             std::string png = d + "/big.png";
             ::unlink(png.c_str());
-            RunResult r = runProcess({o.cli, "render", path, "-o", png, "--width", std::to_string(wh.first),
-                                      "--height", std::to_string(wh.second), "--threads", "2", "--quiet"},
-                                     d);
-            double mb = exists(png) ? double(std::ifstream(png, std::ios::ate | std::ios::binary).tellg()) / 1e6 : 0;
-            std::string e = r.err.substr(0, 200);
-            std::replace(e.begin(), e.end(), '\n', ' ');
+            RunResult r =
+                runProcess({o.cli, "render", path, "-o", png, "--width", std::to_string(wh.first),
+                            "--height", std::to_string(wh.second), "--threads", "2", "--quiet"},
+                           d);
+            double mb =
+                exists(png)
+                    ? double(std::ifstream(png, std::ios::ate | std::ios::binary).tellg()) / 1e6
+                    : 0;
             std::printf("| %d x %d | %s | %.2f | %.0f | %.1f | %s |\n", wh.first, wh.second,
-                        r.status < 0 ? fmt("signal %d", r.signal).c_str() : fmt("%d", r.status).c_str(),
-                        r.seconds, r.maxRssKb / 1024.0, mb, e.c_str());
+                        statusText(r).c_str(), r.seconds, r.maxRssKb / 1024.0, mb,
+                        oneLine(r.err).c_str());
             std::fflush(stdout);
             ::unlink(png.c_str());
         }
@@ -1319,6 +1483,8 @@ void sectionLarge(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // Line-buffered, so that the rows printed so far survive a crash of a later section
+    std::setvbuf(stdout, nullptr, _IOLBF, 0);
     Options o;
     std::string cmdline = "bench_stress";
     for (int i = 1; i < argc; ++i) {
@@ -1332,11 +1498,16 @@ int main(int argc, char** argv) {
             cmdline += std::string(" ") + argv[i + 1];
             return argv[++i];
         };
-        if (a == "--quick") o.quick = true;
-        else if (a == "--only") o.only = value();
-        else if (a == "--threads") o.threads = std::max(1, std::atoi(value().c_str()));
-        else if (a == "--blobtree") o.cli = value();
-        else if (a == "--dir") o.dir = value();
+        if (a == "--quick")
+            o.quick = true;
+        else if (a == "--only")
+            o.only = value();
+        else if (a == "--threads")
+            o.threads = std::max(1, std::atoi(value().c_str()));
+        else if (a == "--blobtree")
+            o.cli = value();
+        else if (a == "--dir")
+            o.dir = value();
         else {
             std::fprintf(stderr,
                          "usage: bench_stress [--quick] [--only rays|meshes|lipschitz|offsets|"
@@ -1345,15 +1516,16 @@ int main(int argc, char** argv) {
         }
     }
     const char* sections[] = {"rays", "meshes", "lipschitz", "offsets", "badinput", "large"};
-    if (!o.only.empty() && std::find(std::begin(sections), std::end(sections), o.only) == std::end(sections)) {
+    if (!o.only.empty() &&
+        std::find(std::begin(sections), std::end(sections), o.only) == std::end(sections)) {
         std::fprintf(stderr, "bench_stress: unknown section \"%s\"\n", o.only.c_str());
         return 2;
     }
     std::time_t tt = std::time(nullptr);
     char date[64];
     std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&tt));
-    std::printf("Command: `%s` (%d threads)\n\nBuild: %s\n\nDate: %s\n", cmdline.c_str(),
-                o.threads, BLOBTREE_BENCH_FLAGS, date);
+    std::printf("Command: `%s` (%d threads)\n\nBuild: %s\n\nDate: %s\n", cmdline.c_str(), o.threads,
+                BLOBTREE_BENCH_FLAGS, date);
     double t0 = now();
     auto want = [&](const char* s) { return o.only.empty() || o.only == s; };
     if (want("rays")) sectionRays(o);
