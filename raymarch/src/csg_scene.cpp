@@ -224,6 +224,11 @@ std::shared_ptr<const CsgScene> CsgScene::build(const Program& program) {
     CsgBuilder builder(*scene);
     try {
         scene->m_root = builder.build(program.tree(), 0);
+        // The root a blob leaf: no implicit shape is reachable through max, min, difference
+        // and transform nodes (they lie under sums, e.g. max(sum(sphere, point), point)).
+        // The program's own paths trace it; a plan would trace it as a blob leaf, the same
+        // program again, whose intersector would build this plan again without end.
+        if (scene->m_nodes[scene->m_root].kind == Kind::Blob) return nullptr;
     } catch (const TooDeep&) {
         return nullptr;
     } catch (const InvalidArgument&) {

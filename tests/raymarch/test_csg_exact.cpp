@@ -1258,3 +1258,29 @@ TEST_CASE("exact CSG: nesting deeper than kMaxDepth takes the generic path", "[c
         }
     }
 }
+
+TEST_CASE("exact CSG: a CSG root whose implicit shapes lie only under sums is not planned",
+          "[csg]") {
+    // No implicit shape is reachable through the CSG nodes: the whole tree would be one blob
+    // leaf, the same program again (its intersector used to build the same plan without end)
+    Tree blob = sum({implicit(ImplicitShape::sphere(Vec3(0, 0, 0), 0.6)),
+                     point(Vec3(0.5, 0, 0), 0.8)});
+    const Tree trees[] = {max({blob, point(Vec3(-0.7, 0, 0), 0.7)}),
+                          blob.transformed(Affine::rotation(Vec3(0, 0, 1), 30)),
+                          difference(blob, point(Vec3(0.9, 0, 0), 0.5))};
+    for (const Tree& t : trees) {
+        Program p = compile(t);
+        CHECK(CsgScene::build(p) == nullptr);
+        BlobIntersector isect(p);
+        ReferenceEvaluator ref(t);
+        for (int i = 0; i < 20; ++i) {
+            Ray r(Vec3(-3, 0.05 * i - 0.5, 0.3), Vec3(1, 0, 0));
+            Real tRef = 0, step = 0;
+            bool refHit = testing::referenceFirstHit(ref, 0.5, r, 0, 6, 6000, tRef, step);
+            BlobHit h;
+            bool hit = isect.closestHit(r, 0, kInfinity, h);
+            REQUIRE(hit == refHit);
+            if (hit) CHECK(std::fabs(h.t - tRef) <= step);
+        }
+    }
+}
