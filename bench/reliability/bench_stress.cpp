@@ -17,7 +17,9 @@
 //   large     a 10^5-deep tree, 10^7 primitives and the largest image the command line renders,
 //             each in a child process, with wall time and the child's peak resident memory.
 //
-// Usage: bench_stress [--quick] [--only SECTION] [--threads N] [--blobtree PATH] [--dir DIR]
+// Usage: bench_stress [--quick] [--only SECTION] [--case NAME] [--threads N] [--blobtree PATH]
+//                     [--dir DIR]
+//   --case: the rays and offsets sections run only the cases whose name contains NAME.
 //   --quick: about 1/100 of the counts (a smoke run). DIR (default /tmp) holds the scratch
 //   files of the command-line sections.
 
@@ -79,6 +81,7 @@ struct Options {
     int threads = 2;
     std::string cli = BLOBTREE_BENCH_CLI;
     std::string dir = "/tmp";
+    std::string only_case;  ///< rays and offsets: only the cases whose name contains this
 };
 
 double now() {
@@ -260,9 +263,15 @@ Ray stressRay(StressRng& g, const AABB& box, Real L) {
     return r;
 }
 
-/// True if g changes sign on the ray between t - dt and t + dt (long double).
+/// True if g changes sign on the ray within dt of t (long double): g at t - dt against g at
+/// t +- dt 2^-k, k = 0 .. 60, so that a chord shorter than dt is found too.
 bool signChangeNear(const CsgReference& ref, const Ray& r, LD t, LD dt) {
-    return (ref.onRay(r, t - dt) > 0) != (ref.onRay(r, t + dt) > 0);
+    bool in0 = ref.onRay(r, t - dt) > 0;
+    for (int k = 0; k <= 60; ++k) {
+        LD e = ldexpl(dt, -k);
+        if ((ref.onRay(r, t + e) > 0) != in0 || (ref.onRay(r, t - e) > 0) != in0) return true;
+    }
+    return false;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -298,7 +307,8 @@ void sectionRays(const Options& o) {
         "matches a reference crossing within %.0Le x scale; crossings within %.0Le x scale of a "
         "neighbour are grazes (the intersector's minFeature is 1e-5 x scale), which it may "
         "report or not. A hit the sampling missed counts as found if g changes sign within "
-        "%.0Le x scale of it, else as false. Missed: a non-graze reference crossing before the "
+        "%.0Le x scale of it (g at hit - that against g at hit +- that x 2^-k, k = 0 .. 60), "
+        "else as false. Missed: a non-graze reference crossing before the "
         "first hit (or no hit). Error: |hit - reference| along the ray / Program::scale().\n\n",
         perScale, perScale * 5, kRefSamples, kMatch, kGraze, kMatch);
     std::printf(
@@ -308,6 +318,12 @@ void sectionRays(const Options& o) {
     FailureLog failures;
     RayTally all;
     std::vector<NamedTree> cases = rayCases();
+    if (!o.only_case.empty())
+        cases.erase(std::remove_if(cases.begin(), cases.end(),
+                                   [&](const NamedTree& c) {
+                                       return c.name.find(o.only_case) == std::string::npos;
+                                   }),
+                    cases.end());
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
         for (double scale : scales) {
             double t0 = now();
@@ -836,6 +852,12 @@ void sectionOffsets(const Options& o) {
     FailureLog failures;
     std::size_t allSelf = 0, allSecondary = 0;
     std::vector<NamedTree> cases = rayCases();
+    if (!o.only_case.empty())
+        cases.erase(std::remove_if(cases.begin(), cases.end(),
+                                   [&](const NamedTree& c) {
+                                       return c.name.find(o.only_case) == std::string::npos;
+                                   }),
+                    cases.end());
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
         for (double scale : scales) {
             Tree tree = scale == 1 ? cases[ci].tree : cases[ci].tree.scaled(scale);
@@ -1508,10 +1530,13 @@ int main(int argc, char** argv) {
             o.cli = value();
         else if (a == "--dir")
             o.dir = value();
+        else if (a == "--case")
+            o.only_case = value();
         else {
-            std::fprintf(stderr,
-                         "usage: bench_stress [--quick] [--only rays|meshes|lipschitz|offsets|"
-                         "badinput|large] [--threads N] [--blobtree PATH] [--dir DIR]\n");
+            std::fprintf(
+                stderr,
+                "usage: bench_stress [--quick] [--only rays|meshes|lipschitz|offsets|"
+                "badinput|large] [--case NAME] [--threads N] [--blobtree PATH] [--dir DIR]\n");
             return 2;
         }
     }
