@@ -274,6 +274,19 @@ bool signChangeNear(const CsgReference& ref, const Ray& r, LD t, LD dt) {
     return false;
 }
 
+/// A case at a scale: its program, reference and the box rays are aimed at.
+struct ScaledCase {
+    Tree tree;
+    Program prog;
+    CsgReference ref;
+    AABB box;
+    ScaledCase(const Tree& unit, double scale)
+        : tree(scale == 1 ? unit : unit.scaled(scale)),
+          prog(compile(tree)),
+          ref(tree, prog.params()),
+          box(grown(solidBox(prog), 1e-6)) {}
+};
+
 // ---------------------------------------------------------------------------------------
 // 1. Rays
 
@@ -318,20 +331,15 @@ void sectionRays(const Options& o) {
     FailureLog failures;
     RayTally all;
     std::vector<NamedTree> cases = rayCases();
-    if (!o.only_case.empty())
-        cases.erase(std::remove_if(cases.begin(), cases.end(),
-                                   [&](const NamedTree& c) {
-                                       return c.name.find(o.only_case) == std::string::npos;
-                                   }),
-                    cases.end());
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
+        if (cases[ci].name.find(o.only_case) == std::string::npos) continue;
         for (double scale : scales) {
             double t0 = now();
-            Tree tree = scale == 1 ? cases[ci].tree : cases[ci].tree.scaled(scale);
-            Program prog = compile(tree);
-            CsgReference ref(tree, prog.params());
-            AABB box = grown(solidBox(prog), 1e-6);
-            Real L = prog.scale();
+            ScaledCase sc(cases[ci].tree, scale);
+            const Program& prog = sc.prog;
+            const CsgReference& ref = sc.ref;
+            const AABB& box = sc.box;
+            const Real L = prog.scale();
             RayTally total;
             std::mutex mutex;
             // Superellipsoids cost the reference ten times more (powl): a fifth of the rays
@@ -852,19 +860,14 @@ void sectionOffsets(const Options& o) {
     FailureLog failures;
     std::size_t allSelf = 0, allSecondary = 0;
     std::vector<NamedTree> cases = rayCases();
-    if (!o.only_case.empty())
-        cases.erase(std::remove_if(cases.begin(), cases.end(),
-                                   [&](const NamedTree& c) {
-                                       return c.name.find(o.only_case) == std::string::npos;
-                                   }),
-                    cases.end());
     for (std::size_t ci = 0; ci < cases.size(); ++ci) {
+        if (cases[ci].name.find(o.only_case) == std::string::npos) continue;
         for (double scale : scales) {
-            Tree tree = scale == 1 ? cases[ci].tree : cases[ci].tree.scaled(scale);
-            Program prog = compile(tree);
-            CsgReference ref(tree, prog.params());
-            AABB box = grown(solidBox(prog), 1e-6);
-            Real L = prog.scale();
+            ScaledCase sc(cases[ci].tree, scale);
+            const Program& prog = sc.prog;
+            const CsgReference& ref = sc.ref;
+            const AABB& box = sc.box;
+            const Real L = prog.scale();
             std::size_t hits = 0, secondary = 0, self = 0, anyNear = 0, wrong = 0;
             std::mutex mutex;
             Chunks chunks(perScale, 512);
