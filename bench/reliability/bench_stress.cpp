@@ -850,13 +850,15 @@ void sectionOffsets(const Options& o) {
         "Primary rays as in section 1 (%zu per case and scale); at each hit, 4 secondary rays "
         "with origin BlobIntersector::offsetOrigin(hit, d) (the renderer's shadow-ray origin): "
         "3 towards random directions with d.n > 0 (shadow rays, anyHit and closestHit), 1 with "
-        "d.n < 0 (into the solid, closestHit). Self-hit: a secondary hit within %.0Le x scale "
-        "of its origin. Wrong side: the reference g at the offset origin has the sign of the "
+        "d.n < 0 (into the solid, closestHit). Near hits: a secondary hit within %.0Le x scale "
+        "of its origin; real if the reference g changes sign within 1e-6 x scale of it (as "
+        "in section 1), else a self-hit. Any-hit near: anyHit on (0, that distance), outward "
+        "rays only. Wrong side: the reference g at the offset origin has the sign of the "
         "side the ray leaves.\n\n",
         perScale, kNear);
     std::printf(
-        "| case | scale | primary hits | secondary rays | self-hits | any-hit near | "
-        "wrong side |\n|---|---|---|---|---|---|---|\n");
+        "| case | scale | primary hits | secondary rays | near hits, real | self-hits | "
+        "any-hit near | wrong side |\n|---|---|---|---|---|---|---|---|\n");
     FailureLog failures;
     std::size_t allSelf = 0, allSecondary = 0;
     std::vector<NamedTree> cases = rayCases();
@@ -868,12 +870,12 @@ void sectionOffsets(const Options& o) {
             const CsgReference& ref = sc.ref;
             const AABB& box = sc.box;
             const Real L = prog.scale();
-            std::size_t hits = 0, secondary = 0, self = 0, anyNear = 0, wrong = 0;
+            std::size_t hits = 0, secondary = 0, self = 0, anyNear = 0, wrong = 0, real = 0;
             std::mutex mutex;
             Chunks chunks(perScale, 512);
             runThreads(o.threads, [&](int) {
                 BlobIntersector isect(prog);
-                std::size_t th = 0, ts = 0, tself = 0, tany = 0, twrong = 0;
+                std::size_t th = 0, ts = 0, tself = 0, tany = 0, twrong = 0, treal = 0;
                 std::size_t b, e;
                 while (chunks.take(b, e)) {
                     for (std::size_t i = b; i < e; ++i) {
@@ -895,7 +897,9 @@ void sectionOffsets(const Options& o) {
                             BlobHit h2;
                             bool got = isect.closestHit(s, 0, kInfinity, h2);
                             bool near = got && LD(h2.t) <= kNear * L;
-                            if (near) {
+                            if (near && signChangeNear(ref, s, LD(h2.t), kMatch * L / s.d.norm())) {
+                                ++treal;  // a real crossing next to the origin
+                            } else if (near) {
                                 ++tself;
                                 failures.add(
                                     fmt("%s at scale %g: primary o = ", cases[ci].name.c_str(),
@@ -910,10 +914,11 @@ void sectionOffsets(const Options& o) {
                 }
                 std::lock_guard<std::mutex> lock(mutex);
                 hits += th, secondary += ts, self += tself, anyNear += tany, wrong += twrong;
+                real += treal;
             });
             allSelf += self, allSecondary += secondary;
-            std::printf("| %s | %g | %zu | %zu | %zu | %zu | %zu |\n", cases[ci].name.c_str(),
-                        scale, hits, secondary, self, anyNear, wrong);
+            std::printf("| %s | %g | %zu | %zu | %zu | %zu | %zu | %zu |\n", cases[ci].name.c_str(),
+                        scale, hits, secondary, real, self, anyNear, wrong);
             std::fflush(stdout);
         }
     }
