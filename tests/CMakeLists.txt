@@ -5,14 +5,22 @@ include(Catch)
 add_library(blobtree_catch_main OBJECT main.cpp)
 target_link_libraries(blobtree_catch_main PUBLIC Catch2::Catch2)
 
+# The modules whose tests run with floating-point traps (tests/support/fp_traps.h): the
+# evaluation, ray and meshing code.
+set(BLOBTREE_FP_TRAP_MODULES fields tree)
+
 # blobtree_add_test(module SOURCES ... DEPS ...): one test binary per module.
 function(blobtree_add_test module)
     cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
     add_executable(test_${module} ${ARG_SOURCES} $<TARGET_OBJECTS:blobtree_catch_main>)
     target_include_directories(test_${module} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
     target_link_libraries(test_${module} PRIVATE Catch2::Catch2 blobtree_options ${ARG_DEPS})
+    set(environment "BLOBTREE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+    if(module IN_LIST BLOBTREE_FP_TRAP_MODULES)
+        list(APPEND environment "BLOBTREE_FP_TRAPS=1")
+    endif()
     catch_discover_tests(test_${module} TEST_PREFIX "${module}:"
-                         PROPERTIES ENVIRONMENT "BLOBTREE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+                         PROPERTIES ENVIRONMENT "${environment}")
 endfunction()
 
 set(BLOBTREE_TEST_MODULES "fields;io;tree;raymarch;scene;apps;polygonize" CACHE STRING

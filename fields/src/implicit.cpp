@@ -79,7 +79,7 @@ Interval powNonNegative(const Interval& a, Real e) {
     if (e == 0) return Interval(1);
     Real l = std::max(a.lo, Real(0)), h = std::max(a.hi, Real(0));
     Interval r =
-        e > 0 ? Interval(std::pow(l, e), std::pow(h, e)) : Interval(std::pow(h, e), std::pow(l, e));
+        e > 0 ? Interval(std::pow(l, e), std::pow(h, e)) : Interval(powZeroSafe(h, e), powZeroSafe(l, e));
     r = widenRelative(r, gamma(3), kMinSubnormal);
     r.lo = std::max(r.lo, Real(0));
     return r;
@@ -116,8 +116,8 @@ Exponent shiftedExponent(const Exponent& e, Real s) {
 Interval powNonNegative(const Interval& a, const Exponent& e) {
     if (e.exact.isPoint()) return powNonNegative(a, e.value);
     Real l = std::max(a.lo, Real(0)), h = std::max(a.hi, Real(0));
-    Real c[4] = {std::pow(l, e.exact.lo), std::pow(l, e.exact.hi), std::pow(h, e.exact.lo),
-                 std::pow(h, e.exact.hi)};
+    Real c[4] = {powZeroSafe(l, e.exact.lo), powZeroSafe(l, e.exact.hi), powZeroSafe(h, e.exact.lo),
+                 powZeroSafe(h, e.exact.hi)};
     Interval r(std::min({c[0], c[1], c[2], c[3]}), std::max({c[0], c[1], c[2], c[3]}));
     r = widenRelative(r, gamma(3), kMinSubnormal);
     r.lo = std::max(r.lo, Real(0));
@@ -364,7 +364,7 @@ AABB quadricBounds(const std::array<Real, 10>& q) {
     // Decompose the quadratic part
     Mat3 Q;
     Q << q[0], q[3] / 2, q[4] / 2, q[3] / 2, q[1], q[5] / 2, q[4] / 2, q[5] / 2, q[2];
-    if (!Q.allFinite()) return AABB::entire();
+    if (!allFinite(Q)) return AABB::entire();
     Eigen::SelfAdjointEigenSolver<Mat3> eigen(Q);
     if (eigen.info() != Eigen::Success) return AABB::entire();
     Vec3 lambda = eigen.eigenvalues();  // ascending
@@ -378,7 +378,7 @@ AABB quadricBounds(const std::array<Real, 10>& q) {
     Vec3 b(q[6], q[7], q[8]);
     Vec3 Vtb = V.transpose() * b;
     Vec3 centre = -0.5 * (V * Vtb.cwiseQuotient(lambda));
-    if (!centre.allFinite()) return AABB::entire();
+    if (!allFinite(centre)) return AABB::entire();
     Vec3 residual = 2 * (Q * centre) + b;
     // Rounding of the residual: a few u times |2 Q| |c~| + |b|.
     Vec3 residualError = (2 * (Q.cwiseAbs() * centre.cwiseAbs()) + b.cwiseAbs()) * gamma(8);
@@ -402,7 +402,7 @@ AABB quadricBounds(const std::array<Real, 10>& q) {
         if (round == 3) return AABB::entire();
     }
     half *= 1 + gamma(8);
-    if (!half.allFinite()) return AABB::entire();
+    if (!allFinite(half)) return AABB::entire();
     return roundedOutward(centre - half, centre + half, gamma(4));
 }
 

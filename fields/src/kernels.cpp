@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace blobtree {
 
@@ -42,15 +43,17 @@ Kernel Kernel::resolve(const KernelSpec& spec, Real strength, Real threshold) {
         k.aCut = 0;
         return k;
     }
-    // ratio > 1; if it overflows, take the logarithm or root of numerator and denominator apart
-    Real ratio = s / threshold;
+    // ratio = |s| / tau > 1. Where it would overflow (|s| / max < tau fails), take the logarithm
+    // or root of numerator and denominator apart instead of dividing.
+    bool overflows = !(threshold > s / std::numeric_limits<Real>::max());
+    Real ratio = overflows ? kInfinity : s / threshold;
     if (spec.type == KernelType::Blinn) {
         // exp(-b aCut^2) = tau / |s|  =>  aCut = sqrt(ln(|s| / tau) / b)
-        Real ln = std::isfinite(ratio) ? std::log(ratio) : std::log(s) - std::log(threshold);
+        Real ln = overflows ? std::log(s) - std::log(threshold) : std::log(ratio);
         k.aCut = std::sqrt(ln / spec.blobbiness);
     } else {
         // 1 / aCut^2 = tau / |s|  =>  aCut = sqrt(|s| / tau)
-        k.aCut = std::isfinite(ratio) ? std::sqrt(ratio) : std::sqrt(s) / std::sqrt(threshold);
+        k.aCut = overflows ? std::sqrt(s) / std::sqrt(threshold) : std::sqrt(ratio);
     }
     return k;
 }

@@ -21,7 +21,7 @@ inline std::string formatNumber(Real v) {
 }
 
 inline void requireFinite(const Vec3& v, const std::string& field) {
-    if (!v.allFinite()) throw InvalidArgument(field, "must be finite");
+    if (!allFinite(v)) throw InvalidArgument(field, "must be finite");
 }
 
 inline void requirePositive(Real v, const std::string& field) {

@@ -62,7 +62,7 @@ GridSetup setupGrid(const Program& program, const GridOptions& options, Real mar
     GridSetup g;
     g.xf.voxelSize = resolveVoxelSize(program, options);
     g.xf.origin = options.origin;
-    if (!options.origin.allFinite())
+    if (!allFinite(options.origin))
         throw InvalidArgument("origin", "the grid origin must be finite");
     if (options.threads < 0)
         throw InvalidArgument("threads", "the thread count must be >= 0 (0: all cores)");

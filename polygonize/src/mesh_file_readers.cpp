@@ -457,12 +457,12 @@ void readPlyBody(const PlyHeader& header, Source& src, IndexedMesh& mesh) {
             if (isVertex) {
                 Vec3 q(values[std::size_t(xyz[0])], values[std::size_t(xyz[1])],
                        values[std::size_t(xyz[2])]);
-                if (!q.allFinite()) src.error("vertex " + std::to_string(i) + " is not finite");
+                if (!allFinite(q)) src.error("vertex " + std::to_string(i) + " is not finite");
                 mesh.points.push_back(q);
                 if (normals) {
                     Vec3 m(values[std::size_t(nxyz[0])], values[std::size_t(nxyz[1])],
                            values[std::size_t(nxyz[2])]);
-                    if (!m.allFinite())
+                    if (!allFinite(m))
                         src.error("the normal of vertex " + std::to_string(i) + " is not finite");
                     mesh.normals.push_back(m);
                 }
@@ -695,7 +695,7 @@ IndexedMesh readStl(std::string_view data, const std::string& name) {
         if (84 + 50 * std::uint64_t(count) == data.size()) {
             IndexedMesh mesh = readStlBinary(data, count);
             for (std::size_t i = 0; i < mesh.points.size(); ++i)
-                if (!mesh.points[i].allFinite())
+                if (!allFinite(mesh.points[i]))
                     fail(name, "byte " + std::to_string(84 + 50 * (i / 3) + 12 + 12 * (i % 3)) +
                                    ": a vertex is not finite");
             return mesh;

@@ -181,9 +181,9 @@ void checkMesh(const IndexedMesh& mesh, MeshFormat format, const MeshWriteOption
         mesh.points.size() > std::size_t(std::numeric_limits<std::int32_t>::max()))
         throw InvalidArgument("mesh", "more points than a PLY file's int indices hold");
     for (std::size_t i = 0; i < mesh.points.size(); ++i) {
-        if (!mesh.points[i].allFinite())
+        if (!allFinite(mesh.points[i]))
             throw InvalidArgument("mesh", "point " + std::to_string(i) + " is not finite");
-        if (normals && !mesh.normals[i].allFinite())
+        if (normals && !allFinite(mesh.normals[i]))
             throw InvalidArgument("mesh",
                                   "the normal of point " + std::to_string(i) + " is not finite");
     }

@@ -56,7 +56,7 @@ class Srgb8Table {
 
     unsigned char encode(float v) const {
         // Not above 0 (NaN too), or not below 1 (+inf gives 0, as in the formula)
-        if (!(v > 0)) return 0;
+        if (std::isnan(v) || !(v > 0)) return 0;  // isnan first: a NaN never compares
         if (!(v < 1)) return v == std::numeric_limits<float>::infinity() ? 0 : 255;
         // v * kCells is exact (a power of two); its cell in [0, kCells)
         int k = m_cellStart[int(v * float(kCells))];

@@ -100,7 +100,7 @@ Image render(const Program& program, const RenderSettings& s, RenderStats* stats
     if (s.samples < 1 || s.samples > 16)
         throw std::invalid_argument("samples must be between 1 and 16");
     Vec3 view = s.camera.target - s.camera.eye;
-    if (!view.allFinite() || !(view.norm() > 0) || !(view.cross(s.camera.up).norm() > 1e-12 * view.norm() * s.camera.up.norm()))
+    if (!allFinite(view) || !(view.norm() > 0) || !(view.cross(s.camera.up).norm() > 1e-12 * view.norm() * s.camera.up.norm()))
         throw std::invalid_argument("degenerate camera (eye at target, or up parallel to the view)");
     if (!(s.camera.fovDeg > 0 && s.camera.fovDeg < 180))
         throw std::invalid_argument("fov_deg must be in (0, 180)");

@@ -35,7 +35,7 @@ bool sphereCrossings(const Ray& ray, const Vec3& center, Real radius, Real& t0, 
     // Compute quadratic sphere coefficients
     Vec3 oc = ray.o - center;
     Real a = ray.d.squaredNorm();
-    if (!(a > 0) || !std::isfinite(a)) return false;
+    if (!std::isfinite(a) || !(a > 0)) return false;  // isfinite first: a NaN never compares
     Real b = 2 * ray.d.dot(oc);
     Real c = oc.squaredNorm() - radius * radius;
     // Discriminant from the closest point f (pbrt-v4): 4a (r + |f|)(r - |f|)
@@ -68,7 +68,7 @@ bool intersectSphereAlgebraic(const Ray& ray, const Vec3& center, Real radius, R
 bool intersectSphereGeometric(const Ray& ray, const Vec3& center, Real radius, Real tMin, Real tMax,
                               ShapeHit& hit) {
     Real a = ray.d.squaredNorm();
-    if (!(a > 0) || !std::isfinite(a)) return false;
+    if (!std::isfinite(a) || !(a > 0)) return false;  // isfinite first: a NaN never compares
     // Vector from the origin to the centre and parameter of the closest approach
     Vec3 l = center - ray.o;
     Real l2 = l.squaredNorm();

@@ -37,7 +37,7 @@ inline Range scale(const Range& a, Real s) {
 }
 /// x^e for a range of non-negative x (monotone in x; e may be negative).
 inline Range powRange(const Range& a, Real e) {
-    Real l = std::pow(a.lo, e), h = std::pow(a.hi, e);
+    Real l = powZeroSafe(a.lo, e), h = powZeroSafe(a.hi, e);
     return e >= 0 ? Range{l, h} : Range{h, l};
 }
 /// Widens by gamma(32) times @p mag (a bound on the magnitude of the summed terms).
@@ -55,7 +55,7 @@ inline Real powLess1(Real x, Real xe, Real e) {
         Real r = xe / x;
         if (r > 0 && std::isfinite(r)) return r;
     }
-    return std::pow(x, e - 1);
+    return powZeroSafe(x, e - 1);
 }
 
 /// x^e for x >= 0 with e fixed in advance. Where e is a multiple of 1/4 up to 64, by square
@@ -105,6 +105,8 @@ class FixedPow {
   private:
     /// Exponents off the multiplications
     Real general(Real x) const {
+        // 0^e as pow gives it, without the division by zero of log2(0) or pow(0, e < 0)
+        if (x == 0) return m_e > 0 ? 0 : (m_e == 0 ? 1 : kInfinity);
         return m_viaLog ? std::exp2(m_e * std::log2(x)) : std::pow(x, m_e);
     }
     /// x^n by binary powering (x^0 = 1)
@@ -951,7 +953,7 @@ void superellipsoidIntervals(const Ray& ray, Real e1, Real e2, Real tMin, Real t
 }
 bool superellipsoidValueAndGradient(const Vec3& p, Real e1, Real e2, Real& f, Vec3& g) {
     f = SuperellipsoidF(e1, e2).valueAndGradient(p, g);
-    return std::isfinite(f) && g.allFinite() && g.squaredNorm() > 0;
+    return std::isfinite(f) && allFinite(g) && g.squaredNorm() > 0;
 }
 
 bool intersectSupertoroid(const Ray& ray, Real major, Real minor, Real e1, Real e2, Real tMin,

@@ -75,6 +75,9 @@ bool intersectTriangleBadouel(const Ray& ray, const BadouelTriangle& tri, Real t
 
 WatertightRay::WatertightRay(const Ray& ray) {
     o = ray.o;
+    // Checked first: NaN components never reach a comparison
+    valid = allFinite(ray.d) && allFinite(ray.o);
+    if (!valid) return;
     Vec3 ad = ray.d.cwiseAbs();
     // Permute so that the largest |d| component becomes z
     kz = ad.x() > ad.y() ? (ad.x() > ad.z() ? 0 : 2) : (ad.y() > ad.z() ? 1 : 2);
@@ -83,7 +86,7 @@ WatertightRay::WatertightRay(const Ray& ray) {
     ky = kx + 1;
     if (ky == 3) ky = 0;
     Real dz = ray.d[kz];
-    valid = dz != 0 && std::isfinite(ad.maxCoeff()) && std::isfinite(ray.o.sum());
+    valid = dz != 0;
     if (!valid) return;
     // Shear coefficients that map d onto +z
     sx = -ray.d[kx] / dz;

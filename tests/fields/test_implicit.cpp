@@ -13,11 +13,13 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "support/fp_traps.h"
 #include "support/random.h"
 
 using namespace blobtree;
@@ -611,7 +613,10 @@ TEST_CASE("hand-checked values and gradients", "[implicit]") {
     CHECK(s.value(Vec3(1, 0, 0)) == 0);
     CHECK(s.value(Vec3(0.5, 0, 0)) == Approx(-0.6).epsilon(1e-15));
     s = ImplicitShape::ratioquadric(0.25, 1, 1);
-    CHECK(s.value(Vec3(1e200, 0, 0)) == Approx(1.0 / 3).epsilon(1e-15));  // g(inf) = 1/(1-p)
+    {
+        testing::FpTrapsPaused paused;  // 1e200 is beyond the trap-free range
+        CHECK(s.value(Vec3(1e200, 0, 0)) == Approx(1.0 / 3).epsilon(1e-15));  // g(inf) = 1/(1-p)
+    }
     // Polynomials, including odd powers of negative numbers
     s = ImplicitShape::polynomial({{1, 2, 0, 0}, {1, 0, 2, 0}, {1, 0, 0, 2}, {-1, 0, 0, 0}});
     CHECK(s.value(Vec3(0.5, 0.5, 0.5)) == -0.25);
@@ -874,6 +879,9 @@ TEST_CASE("values and gradients at singular and extreme points are finite", "[im
         // polynomial) can be evaluated in double, only the others are checked.
         bool mixedSign = s.type == ShapeType::Hyperboloid || s.type == ShapeType::Quadric ||
                          s.type == ShapeType::Polynomial;
+        // Points up to 1e6 are within the range where evaluation raises no floating-point
+        // exception; the ones beyond check the documented behaviour with the traps paused.
+        const size_t inTrapRange = pts.size();
         if (!mixedSign) {
             pts.push_back(Vec3(1e300, 0, 0));
             pts.push_back(Vec3(1e300, -1e300, 1e300));
@@ -882,6 +890,8 @@ TEST_CASE("values and gradients at singular and extreme points are finite", "[im
         for (size_t trial = 0; trial < pts.size(); ++trial) {
             const Vec3& p = pts[trial];
             INFO(describe(s) << " point " << trial << " p=" << p.transpose());
+            std::optional<testing::FpTrapsPaused> paused;
+            if (trial >= inTrapRange) paused.emplace();
             Vec3 g;
             Real f = s.valueAndGradient(p, g);
             CHECK(!std::isnan(f));

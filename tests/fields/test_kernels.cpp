@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "support/fp_traps.h"
 #include "support/random.h"
 
 using namespace blobtree;
@@ -287,7 +288,10 @@ TEST_CASE("kernel resolve: cutoff radius and shift", "[kernels]") {
         }
     }
 
-    // Extreme but valid strengths and thresholds give finite, non-NaN cutoffs
+    // Extreme but valid strengths and thresholds give finite, non-NaN cutoffs. They lie beyond
+    // the range where the kernels raise no floating-point exception (1/a^2 overflows for
+    // a < 1e-154): the traps are paused.
+    testing::FpTrapsPaused paused;
     struct Extreme {
         double s, t;
     };

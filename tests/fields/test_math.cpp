@@ -7,6 +7,7 @@
 #include <limits>
 #include <random>
 
+#include "support/fp_traps.h"
 #include "support/random.h"
 
 using namespace blobtree;
@@ -77,6 +78,7 @@ TEST_CASE("Interval operations contain every sampled result", "[math][interval]"
 }
 
 TEST_CASE("nextUp and nextDown agree with std::nextafter", "[math]") {
+    testing::FpTrapsPaused paused;  // std::nextafter raises overflow at the largest double
     const double inf = std::numeric_limits<double>::infinity();
     const double specials[] = {0.0, -0.0, inf, -inf, std::numeric_limits<double>::max(),
                                -std::numeric_limits<double>::max(), std::numeric_limits<double>::min(),
@@ -103,6 +105,7 @@ TEST_CASE("nextUp and nextDown agree with std::nextafter", "[math]") {
 }
 
 TEST_CASE("Interval powers hold exact and computed powers, subnormal results included", "[math][interval]") {
+    testing::FpTrapsPaused paused;  // the magnitudes reach where x^n overflows, on purpose
     std::mt19937_64 rng(12);
     testing::Uniform u(-1, 1), e(-330, 330);
     for (int trial = 0; trial < 100000; ++trial) {
@@ -165,6 +168,7 @@ TEST_CASE("Interval products and powers with unbounded ends stay NaN-free", "[ma
     CHECK(z.hi >= 0);
     CHECK(!std::isnan(z.lo));
     CHECK(!std::isnan(z.hi));
+    testing::FpTrapsPaused paused;  // 1e200^3 overflows, on purpose
     Interval big = pow(Interval(-1e200, 1e200), 3);
     CHECK(big.lo == -kInfinity);
     CHECK(big.hi == kInfinity);

@@ -263,14 +263,19 @@ ShapeStats checkTorus(const char* name, const std::vector<TorusCase>& cases, Qua
         Q tRef = 0;
         bool refHit = firstPositive(tc.ref.roots, tRef);
         st.refHits += refHit;
-        std::ostringstream desc;
-        desc.precision(17);
-        desc << "trial " << trial << " o=" << ray.o.transpose() << " d=" << ray.d.transpose()
-             << " R=" << tc.major << " r=" << tc.minor
-             << " margin/u(|o|+s)=" << D(tc.ref.margin) / (kU * (on + scale));
+        // Built only for a failure; in long double, as the default margin (no critical point)
+        // over u overflows a double
+        auto desc = [&] {
+            std::ostringstream d;
+            d.precision(17);
+            d << "trial " << trial << " o=" << ray.o.transpose() << " d=" << ray.d.transpose()
+              << " R=" << tc.major << " r=" << tc.minor << " margin/u(|o|+s)="
+              << static_cast<long double>(tc.ref.margin) / (kU * (on + scale));
+            return d.str();
+        };
         if (got != refHit) {
             (got ? st.falseHits : st.missed)++;
-            st.fail(desc.str());
+            st.fail(desc());
         } else if (got) {
             QVec p = QVec(ray.o) + tRef * QVec(ray.d);
             Q rho = qsqrt(p.x * p.x + p.y * p.y);
@@ -283,7 +288,7 @@ ShapeStats checkTorus(const char* name, const std::vector<TorusCase>& cases, Qua
             torusF(QVec(hit.p), tc.major, tc.minor, fv, gv);
             Q dist = qabs(fv) / gv / (kU * (on + scale));
             st.maxDistError = std::max(st.maxDistError, D(dist));
-            if (D(tErr) > 256 || D(dist) > 256) st.fail("accuracy: " + desc.str());
+            if (D(tErr) > 256 || D(dist) > 256) st.fail("accuracy: " + desc());
         }
         // All crossings: same count as the reference on the whole chord
         Real t4[4];
@@ -297,7 +302,7 @@ ShapeStats checkTorus(const char* name, const std::vector<TorusCase>& cases, Qua
         if (nc != static_cast<int>(all.roots.size())) {
             (nc > static_cast<int>(all.roots.size()) ? crossingStats.falseHits
                                                      : crossingStats.missed)++;
-            crossingStats.fail(desc.str());
+            crossingStats.fail(desc());
         }
     }
     return st;

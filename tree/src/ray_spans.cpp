@@ -44,9 +44,16 @@ RaySpans::RaySpans(const Program& program) : m_program(program) {
 
 namespace {
 
-/// Slab test of the ray against a box (NaN-safe: a NaN slab never narrows the interval).
-bool slab(const AABB& b, const Vec3& o, const Vec3& invD, Real& t0, Real& t1) {
+/// Slab test of the ray against a box. On an axis in @p parallel (a bit per axis) the ray
+/// runs inside the slab's planes: it is inside the closed slab for every t or for none, decided
+/// without the 0 * inf = NaN that the inverse direction would give on a plane.
+bool slab(const AABB& b, const Vec3& o, const Vec3& invD, unsigned parallel, Real& t0,
+          Real& t1) {
     for (int i = 0; i < 3; ++i) {
+        if (parallel != 0 && (parallel >> i & 1u) != 0) {
+            if (!(o[i] >= b.lo[i] && o[i] <= b.hi[i])) return false;
+            continue;
+        }
         Real tNear = (b.lo[i] - o[i]) * invD[i];
         Real tFar = (b.hi[i] - o[i]) * invD[i];
         if (tNear > tFar) std::swap(tNear, tFar);
@@ -564,14 +571,20 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
         GroupRay& r = m_rays[gi];
         r.o = g.frame == 0 ? o : tape.frames[g.frame].localFromTape.apply(o);
         r.d = g.frame == 0 ? d : Vec3(tape.frames[g.frame].localFromTape.A * d);
-        for (int i = 0; i < 3; ++i)  // a zero component's slab is the whole line or nothing
-            r.invD[i] = r.d[i] != 0 ? 1 / r.d[i] : std::copysign(kInfinity, r.d[i]);
+        // A component below 2^-1023 (zero included) has no finite inverse: its slab is the
+        // whole line or nothing
+        r.parallel = 0;
+        for (int i = 0; i < 3; ++i) {
+            bool parallel = std::fabs(r.d[i]) < std::numeric_limits<Real>::min() / 2;
+            r.invD[i] = parallel ? std::copysign(kInfinity, r.d[i]) : 1 / r.d[i];
+            r.parallel |= unsigned(parallel) << i;
+        }
         if (g.bvh.empty()) {
             for (std::uint32_t m = 0; m < g.size(); ++m) consider(gi, m);
             continue;
         }
         Real t0 = tMin, t1 = tMax;
-        if (slab(g.bvh.nodes[0].box, r.o, r.invD, t0, t1)) {
+        if (slab(g.bvh.nodes[0].box, r.o, r.invD, r.parallel, t0, t1)) {
             pushNode(Node{t0, gi, 0});
         }
     }
@@ -596,7 +609,7 @@ void RaySpans::open() {
         int nk = 0;
         for (std::uint32_t child : {nd.node + 1, node.first}) {
             Real t0 = m_tMin, t1 = m_tMax;
-            if (slab(bvh.nodes[child].box, r.o, r.invD, t0, t1)) kids[nk++] = Node{t0, nd.group, child};
+            if (slab(bvh.nodes[child].box, r.o, r.invD, r.parallel, t0, t1)) kids[nk++] = Node{t0, nd.group, child};
         }
         if (nk == 0) return;
         if (nk == 2 && kids[1].tNear < kids[0].tNear) std::swap(kids[0], kids[1]);

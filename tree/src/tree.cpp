@@ -80,7 +80,7 @@ std::string kindName(const Node& n) {
 Tree Tree::transformed(const Affine& m) const { return transform(*this, m); }
 Tree Tree::translated(const Vec3& t) const { return transform(*this, Affine::translation(t)); }
 Tree Tree::rotated(const Vec3& axis, Real degrees) const {
-    if (!axis.allFinite() || axis.norm() == 0) throw InvalidArgument("axis", "must be non-zero");
+    if (!allFinite(axis) || axis.norm() == 0) throw InvalidArgument("axis", "must be non-zero");
     return transform(*this, Affine::rotation(axis, degrees));
 }
 Tree Tree::scaled(Real s) const { return transform(*this, Affine::scaling(Vec3::Constant(s))); }
@@ -114,7 +114,7 @@ void validateKernel(const KernelSpec& k) {
 }
 
 void validateAffine(const Affine& m, const std::string& field) {
-    if (!m.A.allFinite() || !m.b.allFinite()) throw InvalidArgument(field, "must be finite");
+    if (!allFinite(m.A) || !allFinite(m.b)) throw InvalidArgument(field, "must be finite");
     Real n = m.A.cwiseAbs().maxCoeff();
     Real det = m.A.determinant();
     if (!(n > 0) || !(std::fabs(det) > 1e-12 * n * n * n))

@@ -23,7 +23,7 @@ struct AABB {
     }
 
     bool empty() const { return !(lo.x() <= hi.x() && lo.y() <= hi.y() && lo.z() <= hi.z()); }
-    bool isFinite() const { return !empty() && lo.allFinite() && hi.allFinite(); }
+    bool isFinite() const { return !empty() && allFinite(lo) && allFinite(hi); }
     void extend(const Vec3& p) {
         lo = lo.cwiseMin(p);
         hi = hi.cwiseMax(p);

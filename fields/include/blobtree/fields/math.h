@@ -25,6 +25,21 @@ constexpr Real kPi = 3.14159265358979323846264338327950288;
 /// Higham's gamma_n = n u / (1 - n u): bound on the relative error of n rounded operations.
 constexpr Real gamma(int n) { return (n * kMachineEpsilon) / (1 - n * kMachineEpsilon); }
 
+/// Whether every coefficient of @p v is finite. Unlike Eigen's allFinite(), which subtracts each
+/// coefficient from itself, this compares nothing and computes nothing, so it raises no
+/// floating-point exception on an infinity or a NaN.
+template <typename Derived>
+bool allFinite(const Eigen::DenseBase<Derived>& v) {
+    for (Eigen::Index j = 0; j < v.cols(); ++j)
+        for (Eigen::Index i = 0; i < v.rows(); ++i)
+            if (!std::isfinite(v.derived().coeff(i, j))) return false;
+    return true;
+}
+
+/// std::pow(x, e) for x >= 0, except that 0 to a negative power is +inf without the
+/// division-by-zero exception std::pow raises for it.
+inline Real powZeroSafe(Real x, Real e) { return x == 0 && e < 0 ? kInfinity : std::pow(x, e); }
+
 template <typename T>
 constexpr T sqr(T x) {
     return x * x;

@@ -82,11 +82,12 @@ Real refineRoot(Real a, Real b, Real fa, Real fb, F&& f, Real tolerance,
     if (b - a <= tolerance) return smallerEnd();
     const bool aNegative = fa < 0;
     Real x = start;
-    if (!(a < x && x < b)) x = a + (b - a) * (fa / (fa - fb));
+    if (std::isnan(x) || !(a < x && x < b)) x = a + (b - a) * (fa / (fa - fb));
     Real width = b - a;    // the bracket's width at its last halving
     int sinceHalving = 0;  // evaluations since the bracket last halved
     for (int it = 0; it < kMaxRootIterations; ++it) {
-        if (!(a < x && x < b) || sinceHalving >= kRootHalvingWindow) x = 0.5 * (a + b);
+        if (std::isnan(x) || !(a < x && x < b) || sinceHalving >= kRootHalvingWindow)
+            x = 0.5 * (a + b);
         Real fx = 0, dfx = 0;
         f(x, fx, dfx);
         if (fx == 0) return x;

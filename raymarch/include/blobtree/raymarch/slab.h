@@ -6,14 +6,11 @@
 /// direction, so -0 is handled like a negative direction.
 ///
 /// Conventions (the box is closed):
-/// - A direction component of +0 or -0 gives an inverse of +inf or -inf. The slab is then
-///   (-inf, +inf) if the origin is strictly inside it, empty if strictly outside, and if the
-///   origin lies exactly on one of its planes, (b - o) * inv = 0 * inf = NaN and the slab is
-///   ignored (NaN-safe comparisons as in pbrt-v4: `t0 = tNear > t0 ? tNear : t0`); the ray,
-///   which then runs inside the plane of a face, counts as inside that slab.
-/// - Denormal components are ordinary non-zero numbers; their inverse may overflow to inf,
-///   which gives the same answer as the zero case except on the plane, where 0 * inf = NaN
-///   is ignored the same way.
+/// - A direction component of +0 or -0, or one below 2^-1023 in magnitude (whose inverse
+///   would overflow), makes the ray parallel to that slab's planes: the slab is then
+///   (-inf, +inf) if the origin lies in the closed slab (a ray inside the plane of a face
+///   counts as inside), empty otherwise. This is decided by comparing the origin with the
+///   planes, not through (b - o) * inv, which would be 0 * inf = NaN on a plane.
 /// - tFar is multiplied by 1 + 2 gamma(3) (Ize, "Robust BVH Ray Traversal", JCGT 2(2),
 ///   2013), or by 1 - 2 gamma(3) if it is negative, so that rounding can only enlarge the
 ///   reported interval.
@@ -38,19 +35,19 @@ namespace blobtree {
 struct RaySlabData {
     Vec3 invDir = Vec3::Zero();
     int dirIsNeg[3] = {0, 0, 0};
-    bool valid = false;  ///< false if the ray has a NaN or infinite component
+    unsigned parallel = 0;  ///< bit i: the ray runs parallel to slab i's planes (see above)
+    bool valid = false;     ///< false if the ray has a NaN or infinite component
 
     RaySlabData() = default;
     explicit RaySlabData(const Ray& ray) {
+        valid = allFinite(ray.o) && allFinite(ray.d);
+        if (!valid) return;
         for (int i = 0; i < 3; ++i) {
-            // +-0 -> +-inf, without dividing by zero (sanitizer builds trap on that)
-            invDir[i] = ray.d[i] != 0 ? 1 / ray.d[i] : std::copysign(kInfinity, ray.d[i]);
+            const bool par = std::fabs(ray.d[i]) < std::numeric_limits<Real>::min() / 2;
+            invDir[i] = par ? std::copysign(kInfinity, ray.d[i]) : 1 / ray.d[i];
             dirIsNeg[i] = std::signbit(ray.d[i]) ? 1 : 0;
+            parallel |= unsigned(par) << i;
         }
-        // x - x is 0 for a finite x, NaN for a NaN or an infinity; a NaN term makes the sum NaN
-        const Real z = (ray.o.x() - ray.o.x()) + (ray.o.y() - ray.o.y()) + (ray.o.z() - ray.o.z()) +
-                       (ray.d.x() - ray.d.x()) + (ray.d.y() - ray.d.y()) + (ray.d.z() - ray.d.z());
-        valid = z == 0;
     }
 };
 
@@ -61,19 +58,22 @@ inline bool intersectAABB(const Ray& ray, const RaySlabData& pre, const AABB& bo
     if (!pre.valid || !(tMin <= tMax)) return false;
     Real lo = tMin, hi = tMax;
     for (int i = 0; i < 3; ++i) {
+        if (pre.parallel != 0 && (pre.parallel >> i & 1u) != 0) {
+            if (!(ray.o[i] >= box.lo[i] && ray.o[i] <= box.hi[i])) return false;
+            continue;
+        }
         // Compute the slab's near and far plane distances
         const bool neg = pre.dirIsNeg[i] != 0;
         Real tNear = ((neg ? box.hi[i] : box.lo[i]) - ray.o[i]) * pre.invDir[i];
         Real tFar = ((neg ? box.lo[i] : box.hi[i]) - ray.o[i]) * pre.invDir[i];
         // Make tFar conservative (Ize 2013); for negative tFar (tMin < 0) shrink its magnitude
         tFar *= tFar > 0 ? 1 + 2 * gamma(3) : 1 - 2 * gamma(3);
-        // Intersect with the running interval; a NaN slab leaves it unchanged
+        // Intersect with the running interval (a NaN slab, from a NaN box, leaves it unchanged)
         lo = tNear > lo ? tNear : lo;
         hi = tFar < hi ? tFar : hi;
         if (lo > hi) return false;
     }
-    // An overlap starting at +inf or ending at -inf (a zero direction component outside its
-    // slab, or an overlap beyond the double range) is a miss
+    // An overlap starting at +inf or ending at -inf (beyond the double range) is a miss
     if (!(lo < kInfinity) || !(hi > -kInfinity)) return false;
     // A NaN box coordinate gives NaN slabs, which are ignored above: reject it here
     for (int i = 0; i < 3; ++i)

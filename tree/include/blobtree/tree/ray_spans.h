@@ -90,6 +90,9 @@ private:
     };
     struct GroupRay {
         Vec3 o, d, invD;
+        /// Bit i set where d_i is 0 or so small that 1 / d_i would overflow: the ray runs
+        /// inside the planes of slab i.
+        unsigned parallel = 0;
     };
     /// d^2 = |w + t dp|^2 on [lo, hi]: one piece of a primitive's squared distance.
     struct Piece {
