@@ -7,7 +7,7 @@ target_link_libraries(blobtree_catch_main PUBLIC Catch2::Catch2)
 
 # The modules whose tests run with floating-point traps (tests/support/fp_traps.h): the
 # evaluation, ray and meshing code.
-set(BLOBTREE_FP_TRAP_MODULES fields tree)
+set(BLOBTREE_FP_TRAP_MODULES fields tree raymarch polygonize)
 
 # blobtree_add_test(module SOURCES ... DEPS ...): one test binary per module.
 function(blobtree_add_test module)
@@ -15,12 +15,14 @@ function(blobtree_add_test module)
     add_executable(test_${module} ${ARG_SOURCES} $<TARGET_OBJECTS:blobtree_catch_main>)
     target_include_directories(test_${module} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
     target_link_libraries(test_${module} PRIVATE Catch2::Catch2 blobtree_options ${ARG_DEPS})
-    set(environment "BLOBTREE_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+    # One value per property: catch_discover_tests passes each list element on as an argument
+    set(traps "BLOBTREE_FP_TRAPS=unset:")
     if(module IN_LIST BLOBTREE_FP_TRAP_MODULES)
-        list(APPEND environment "BLOBTREE_FP_TRAPS=1")
+        set(traps "BLOBTREE_FP_TRAPS=set:1")
     endif()
     catch_discover_tests(test_${module} TEST_PREFIX "${module}:"
-                         PROPERTIES ENVIRONMENT "${environment}")
+                         PROPERTIES ENVIRONMENT "BLOBTREE_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+                                    ENVIRONMENT_MODIFICATION "${traps}")
 endfunction()
 
 set(BLOBTREE_TEST_MODULES "fields;io;tree;raymarch;scene;apps;polygonize" CACHE STRING

@@ -284,6 +284,14 @@ bool segmentsIntersect2(const Vec2& p1, const Vec2& p2, const Vec2& q1, const Ve
         return std::min(a.x(), b.x()) <= c.x() && c.x() <= std::max(a.x(), b.x()) &&
                std::min(a.y(), b.y()) <= c.y() && c.y() <= std::max(a.y(), b.y());
     };
+    // Segments whose boxes are apart do not meet, whatever the orientations' rounding says:
+    // collinear disjoint edges (the two ends of a U's top, once rotated) give noise-level
+    // orientations of either sign
+    if (std::max(p1.x(), p2.x()) < std::min(q1.x(), q2.x()) ||
+        std::max(q1.x(), q2.x()) < std::min(p1.x(), p2.x()) ||
+        std::max(p1.y(), p2.y()) < std::min(q1.y(), q2.y()) ||
+        std::max(q1.y(), q2.y()) < std::min(p1.y(), p2.y()))
+        return false;
     int o1 = orient(p1, p2, q1), o2 = orient(p1, p2, q2), o3 = orient(q1, q2, p1),
         o4 = orient(q1, q2, p2);
     if (o1 != o2 && o3 != o4) return true;

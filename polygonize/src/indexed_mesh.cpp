@@ -280,7 +280,9 @@ std::size_t weldIdenticalPoints(IndexedMesh& mesh) {
         points.push_back(mesh.points[v]);
         if (hasNormals) {
             Real len = normalSum[v].norm();
-            normals.push_back(len > 0 ? Vec3(normalSum[v] / len) : mesh.normals[v]);
+            // isfinite first: a NaN never compares (readers may leave normals NaN)
+            bool unit = std::isfinite(len) && len > 0;
+            normals.push_back(unit ? Vec3(normalSum[v] / len) : mesh.normals[v]);
         }
     }
     for (MeshTriangle& t : mesh.triangles)

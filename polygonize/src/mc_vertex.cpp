@@ -30,7 +30,7 @@ Real refineOnEdge(Evaluator& e, const Vec3& x0, const Vec3& d, Real t0, Real g0,
 
 Vec3 outwardNormal(const Vec3& gradient) {
     Real len = gradient.norm();
-    if (!(len > 0) || !std::isfinite(len)) return Vec3::Zero();
+    if (!std::isfinite(len) || !(len > 0)) return Vec3::Zero();  // a NaN never compares
     return -gradient / len;
 }
 
@@ -95,7 +95,8 @@ void EdgeBatch::solve(Evaluator& ev, Real iso, Real tolerance, int maxIterations
         });
     m_active.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
-        m_edges[k].t = kUnknown;  // no previous point: the first step never ends the search
+        // No previous point: the first step (infinite) never ends the search
+        m_edges[k].t = kInfinity;
         m_active[k] = std::uint32_t(k);
     }
     // A step below tolerance^0.6 leaves an error of about step^1.7 < tolerance (the
@@ -107,8 +108,12 @@ void EdgeBatch::solve(Evaluator& ev, Real iso, Real tolerance, int maxIterations
         for (std::uint32_t k : m_active) {
             Edge& e = m_edges[k];
             Real lo = std::min(e.tIn, e.tOut), hi = std::max(e.tIn, e.tOut);
-            Real t = e.tIn - e.gIn * (e.tOut - e.tIn) / (e.gOut - e.gIn);
-            if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
+            // No secant between ends scaled down to equal values (both 0), or with an infinite
+            // value (an inverse-square kernel on its skeleton): bisect
+            const Real den = e.gOut - e.gIn;
+            Real t = den != 0 && std::isfinite(den) ? e.tIn - e.gIn * (e.tOut - e.tIn) / den
+                                                    : 0.5 * (lo + hi);
+            if (std::isnan(t) || !(t > lo && t < hi)) t = 0.5 * (lo + hi);
             e.step = std::fabs(t - e.t);
             e.t = t;
             if (!(e.step < acceptStep)) m_active[w++] = k;

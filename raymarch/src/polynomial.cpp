@@ -452,6 +452,19 @@ Real cauchyRootBound(const Real* c, int n) {
     return 1 + m;
 }
 
+Real rootMagnitudeBound(const Real* c, int n) {
+    n = effectiveDegree(c, n);
+    // Fujiwara. q^(1/k) carries the rounding of 1/k times ln q (below 1e-13 relative over the
+    // double range) besides pow's own: the 1e-10 enlargement covers both.
+    Real f = 0;
+    for (int k = 1; k <= n; ++k) {
+        Real q = std::fabs(c[n - k] / c[n]);
+        if (k == n) q *= 0.5;
+        if (q > 0) f = std::max(f, k == 1 ? q : std::pow(q, Real(1) / k));
+    }
+    return std::min(cauchyRootBound(c, n), 2 * f * (1 + 1e-10));
+}
+
 namespace {
 
 /// A Sturm sequence p0 = p, p1 = p', p_{k+1} = -rem(p_{k-1}, p_k) (Sturm 1829), built and
@@ -608,7 +621,7 @@ int realRootsSturmT(const Real* c, int n, Real lo, Real hi, Real* roots) {
     }
     Sequence seq(cc, m);
     // All roots satisfy L <= |x| <= B
-    Real B = cauchyRootBound(cc, m) * (1 + 8 * kMachineEpsilon);
+    Real B = rootMagnitudeBound(cc, m) * (1 + 8 * kMachineEpsilon);
     Real maxLow = 0;
     for (int i = 1; i <= m; ++i) maxLow = std::max(maxLow, std::fabs(cc[i]));
     Real L = std::fabs(cc[0]) / (std::fabs(cc[0]) + maxLow) * (1 - 8 * kMachineEpsilon);

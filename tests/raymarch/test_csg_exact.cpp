@@ -66,12 +66,18 @@ Solid intersect(const Solid& a, const Solid& b) {
 }
 Solid subtract(const Solid& a, const Solid& b) { return {difference(a.tree, b.tree), a.box}; }
 Solid place(const Solid& a, const Affine& m) {
-    AABB box;
-    for (int k = 0; k < 8; ++k) {
-        Vec3 c((k & 1) ? a.box.hi.x() : a.box.lo.x(), (k & 2) ? a.box.hi.y() : a.box.lo.y(),
-               (k & 4) ? a.box.hi.z() : a.box.lo.z());
-        box.extend(m.apply(c));
-    }
+    // The box of the transformed box (Arvo): axis i spans b_i + sum_j A_ij [lo_j, hi_j]. A zero
+    // coefficient adds nothing, so an infinite side reaches only the axes it maps to (and no
+    // 0 * inf arises).
+    AABB box(m.b, m.b);
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            Real c = m.A(i, j);
+            if (c == 0) continue;
+            Real u = c * a.box.lo[j], v = c * a.box.hi[j];
+            box.lo[i] += std::min(u, v);
+            box.hi[i] += std::max(u, v);
+        }
     // Outward by the rounding of the corners
     Vec3 pad = Vec3::Constant(1e-12 * (box.hi - box.lo).norm());
     return {transform(a.tree, m), AABB(box.lo - pad, box.hi + pad)};

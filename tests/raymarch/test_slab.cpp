@@ -8,6 +8,8 @@
 #include <cmath>
 #include <limits>
 
+#include "support/fp_traps.h"
+
 using namespace blobtree;
 using LD = long double;
 
@@ -51,6 +53,8 @@ bool expectedOverlap(const Ray& r, const AABB& box, double tMin, double tMax, do
 }  // namespace
 
 TEST_CASE("Slab test truth table on one axis", "[raymarch][slab]") {
+    // Denormal directions, whose reciprocals overflow, on purpose
+    testing::FpTrapsPaused paused;
     const AABB box(Vec3(1, -1, -1), Vec3(3, 1, 1));
     const double smallDenormal = std::numeric_limits<double>::denorm_min();
     const double largeDenormal = std::numeric_limits<double>::min() - smallDenormal;
@@ -134,6 +138,7 @@ TEST_CASE("Slab test: origins on edges and corners, rays inside face planes", "[
 }
 
 TEST_CASE("Slab test: NaN and infinite inputs never hit", "[raymarch][slab]") {
+    testing::FpTrapsPaused paused;  // NaN and infinite inputs, on purpose
     const AABB box(Vec3(-1, -1, -1), Vec3(1, 1, 1));
     double t0 = 0, t1 = 0;
     for (int i = 0; i < 3; ++i) {

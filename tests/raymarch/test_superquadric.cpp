@@ -71,9 +71,11 @@ IL iscale(const IL& a, LD s) {
     if (s == 0) return {0, 0};
     return s > 0 ? IL{a.lo * s, a.hi * s} : IL{a.hi * s, a.lo * s};
 }
+/// End product with 0 * inf = 0 (an infinite end stands for "unbounded"; 0 times any real is 0)
+LD iend(LD x, LD y) { return x == 0 || y == 0 ? 0 : x * y; }
 IL imul(const IL& a, const IL& b) {
     if ((a.lo == 0 && a.hi == 0) || (b.lo == 0 && b.hi == 0)) return {0, 0};
-    LD p[4] = {a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi};
+    LD p[4] = {iend(a.lo, b.lo), iend(a.lo, b.hi), iend(a.hi, b.lo), iend(a.hi, b.hi)};
     for (LD v : p)
         if (std::isnan(v)) return ient();
     LD lo = std::min({p[0], p[1], p[2], p[3]}), hi = std::max({p[0], p[1], p[2], p[3]});
@@ -518,8 +520,12 @@ ShapeStats runSq(const char* name, int seed, int nRays, Make&& make, Test&& test
             LD t = ref.roots[0];
             Vec3 p = ray.o + (double)t * ray.d;
             LVec gr = sh.grad(LVec{p.x(), p.y(), p.z()});
-            Vec3 n = Vec3((double)gr.x, (double)gr.y, (double)gr.z).normalized();
-            if (n.allFinite()) {
+            // Normalised in long double: the gradient may exceed the double range
+            LD len = sqrtl(gr.x * gr.x + gr.y * gr.y + gr.z * gr.z);
+            bool unit = std::isfinite(len) && len > 0;
+            Vec3 n = unit ? Vec3((double)(gr.x / len), (double)(gr.y / len), (double)(gr.z / len))
+                          : Vec3::Zero();
+            if (unit) {
                 Vec3 tangent = n.cross(g.unitVector()).normalized();
                 p += (g.chance(0.5) ? 1 : -1) * std::pow(10.0, g.uniform(-15, -2)) * scale * n;
                 ray.o = p - scale * std::pow(10.0, g.uniform(0.01, 6)) * tangent;

@@ -6,6 +6,8 @@
 #include <catch2/catch.hpp>
 #include <map>
 
+#include "support/fp_traps.h"
+
 #include "reference.h"
 #include "shape_stats.h"
 
@@ -332,10 +334,14 @@ TEST_CASE("Triangle tests: tiny triangles, degenerate triangles, NaN", "[raymarc
                                                 kInfinity, h));
     CHECK_FALSE(BadouelTriangle::make(a, b, c).valid);
     Vec3 p(0, 0, 1), q(1, 0, 1), r(0, 1, 1);
-    Ray nanRay(Vec3(0.2, 0.2, 0), Vec3(0, std::nan(""), 1));
-    CHECK_FALSE(intersectTriangleWatertight(nanRay, p, q, r, 0, kInfinity, h));
-    CHECK_FALSE(intersectTriangleMollerTrumbore(nanRay, p, q, r, 0, kInfinity, h));
-    CHECK_FALSE(intersectTriangleBadouel(nanRay, BadouelTriangle::make(p, q, r), 0, kInfinity, h));
+    {
+        testing::FpTrapsPaused paused;  // a NaN direction, on purpose
+        Ray nanRay(Vec3(0.2, 0.2, 0), Vec3(0, std::nan(""), 1));
+        CHECK_FALSE(intersectTriangleWatertight(nanRay, p, q, r, 0, kInfinity, h));
+        CHECK_FALSE(intersectTriangleMollerTrumbore(nanRay, p, q, r, 0, kInfinity, h));
+        CHECK_FALSE(
+            intersectTriangleBadouel(nanRay, BadouelTriangle::make(p, q, r), 0, kInfinity, h));
+    }
     // Behind the origin: not reported with tMin = 0; reported with tMin = -inf
     Ray back(Vec3(0.2, 0.2, 2), Vec3(0, 0, 1));
     CHECK_FALSE(intersectTriangleWatertight(back, p, q, r, 0, kInfinity, h));

@@ -158,7 +158,7 @@ void writeMesh(const IndexedMesh& mesh, const std::string& path, const MeshWrite
 }
 
 IndexedMesh readMesh(const std::string& path, OpenMeshReport* report, bool weld) {
-    meshFormatFromPath(path);
+    const MeshFormat format = meshFormatFromPath(path);
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec))
         throw IoError(path, "cannot read '" + path + "': no such file");
@@ -167,7 +167,8 @@ IndexedMesh readMesh(const std::string& path, OpenMeshReport* report, bool weld)
     readMeshFile(path);
     TriMesh tm;
     OpenMesh::IO::Options opt;
-    opt += OpenMesh::IO::Options::VertexNormal;
+    // STL holds facet normals only: the vertex normals OpenMesh would report for it are unset
+    if (format != MeshFormat::Stl) opt += OpenMesh::IO::Options::VertexNormal;
     QuietOpenMesh quiet;
     if (!OpenMesh::IO::read_mesh(tm, path, opt))
         throw IoError(path, "cannot read '" + path + "': OpenMesh could not parse it");

@@ -92,6 +92,12 @@ int complexRootsLaguerre(const Real* c, int n, Real* re, Real* im);
 /// Cauchy's bound: every root satisfies |x| <= 1 + max_i |c[i] / c[n]|.
 Real cauchyRootBound(const Real* c, int n);
 
+/// A bound on the roots' magnitude: the smaller of Cauchy's and Fujiwara's (1916),
+/// |x| <= 2 max(|c[n-1] / c[n]|, |c[n-2] / c[n]|^(1/2), ..., |c[0] / (2 c[n])|^(1/n)), enlarged
+/// by 1e-10 relative for the rounding of the roots. Fujiwara's is within a factor 2 of the largest root, where Cauchy's
+/// grows like its n-th power (roots near 1e5 give 1e50 at degree 10).
+Real rootMagnitudeBound(const Real* c, int n);
+
 /// Precision of the Sturm sequence's coefficients and evaluation. The remainders of
 /// polynomials with roots spread over many orders of magnitude lose digits: on degree 2-10
 /// polynomials with roots in 1e-8..1e8 the counts lost 7% of the separated roots in double
