@@ -1,3 +1,4 @@
+#include <blobtree/fields/interval.h>
 #include <blobtree/raymarch/polynomial.h>
 #include <blobtree/raymarch/slab.h>
 #include <blobtree/raymarch/superquadric.h>
@@ -24,12 +25,11 @@ inline bool isZero(const Range& r) { return r.lo == 0 && r.hi == 0; }
 inline Range add(const Range& a, const Range& b) { return {a.lo + b.lo, a.hi + b.hi}; }
 /// Product; an exactly zero factor gives zero (a constant term has zero derivative even where
 /// the other factor is unbounded).
-inline Real endProduct(Real x, Real y) { return x == 0 || y == 0 ? Real(0) : x * y; }
 inline Range mul(const Range& a, const Range& b) {
     if (isZero(a) || isZero(b)) return {0, 0};
-    // An infinite end stands for "unbounded": 0 times it is 0, not NaN
-    Real p[4] = {endProduct(a.lo, b.lo), endProduct(a.lo, b.hi), endProduct(a.hi, b.lo),
-                 endProduct(a.hi, b.hi)};
+    // An infinite end stands for "unbounded": 0 times it is 0, not NaN (interval.h)
+    Real p[4] = {endpointProduct(a.lo, b.lo), endpointProduct(a.lo, b.hi),
+                 endpointProduct(a.hi, b.lo), endpointProduct(a.hi, b.hi)};
     for (Real v : p)
         if (std::isnan(v)) return entireRange();
     return {std::min({p[0], p[1], p[2], p[3]}), std::max({p[0], p[1], p[2], p[3]})};
