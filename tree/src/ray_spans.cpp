@@ -44,16 +44,9 @@ RaySpans::RaySpans(const Program& program) : m_program(program) {
 
 namespace {
 
-/// Slab test of the ray against a box. On an axis in @p parallel (a bit per axis) the ray
-/// runs inside the slab's planes: it is inside the closed slab for every t or for none, decided
-/// without the 0 * inf = NaN that the inverse direction would give on a plane.
-bool slab(const AABB& b, const Vec3& o, const Vec3& invD, unsigned parallel, Real& t0,
-          Real& t1) {
+/// Slab test of the ray against a box.
+bool slab(const AABB& b, const Vec3& o, const Vec3& invD, Real& t0, Real& t1) {
     for (int i = 0; i < 3; ++i) {
-        if (parallel != 0 && (parallel >> i & 1u) != 0) {
-            if (!(o[i] >= b.lo[i] && o[i] <= b.hi[i])) return false;
-            continue;
-        }
         Real tNear = (b.lo[i] - o[i]) * invD[i];
         Real tFar = (b.hi[i] - o[i]) * invD[i];
         if (tNear > tFar) std::swap(tNear, tFar);
@@ -63,6 +56,22 @@ bool slab(const AABB& b, const Vec3& o, const Vec3& invD, unsigned parallel, Rea
         if (t0 > t1) return false;
     }
     return true;
+}
+
+/// slab() for a ray that runs inside the planes of the slabs in @p parallel (a bit per axis):
+/// on those axes it is inside the closed slab for every t or for none, decided by comparing the
+/// origin with the planes, without the 0 * inf = NaN that the inverse direction would give on
+/// a plane. The other axes as in slab().
+bool slabParallel(const AABB& b, const Vec3& o, const Vec3& invD, unsigned parallel, Real& t0,
+                  Real& t1) {
+    AABB rest = b;
+    for (int i = 0; i < 3; ++i) {
+        if ((parallel >> i & 1u) == 0) continue;
+        if (!(o[i] >= b.lo[i] && o[i] <= b.hi[i])) return false;
+        rest.lo[i] = -kInfinity;  // (-inf - o) * +-inf: an infinite end, never NaN
+        rest.hi[i] = kInfinity;
+    }
+    return slab(rest, o, invD, t0, t1);
 }
 
 /// A parameter strictly inside the piece [lo, hi] of a ray (either end may be infinite), where
@@ -584,7 +593,8 @@ void RaySpans::begin(const Vec3& o, const Vec3& d, Real tMin, Real tMax) {
             continue;
         }
         Real t0 = tMin, t1 = tMax;
-        if (slab(g.bvh.nodes[0].box, r.o, r.invD, r.parallel, t0, t1)) {
+        if ((r.parallel == 0 ? slab(g.bvh.nodes[0].box, r.o, r.invD, t0, t1)
+                             : slabParallel(g.bvh.nodes[0].box, r.o, r.invD, r.parallel, t0, t1))) {
             pushNode(Node{t0, gi, 0});
         }
     }
@@ -594,6 +604,15 @@ void RaySpans::open() {
     std::pop_heap(m_nodes.begin(), m_nodes.end(), laterNode);
     Node nd = m_nodes.back();
     m_nodes.pop_back();
+    // Rays parallel to a slab (rare) take the slab test that handles it, chosen once per node
+    if (m_rays[nd.group].parallel != 0)
+        descend<true>(nd);
+    else
+        descend<false>(nd);
+}
+
+template <bool kParallel>
+void RaySpans::descend(Node nd) {
     const detail::Bvh& bvh = m_program.data().tapes[0]->prims[nd.group].bvh;
     const GroupRay& r = m_rays[nd.group];
     for (;;) {
@@ -609,7 +628,10 @@ void RaySpans::open() {
         int nk = 0;
         for (std::uint32_t child : {nd.node + 1, node.first}) {
             Real t0 = m_tMin, t1 = m_tMax;
-            if (slab(bvh.nodes[child].box, r.o, r.invD, r.parallel, t0, t1)) kids[nk++] = Node{t0, nd.group, child};
+            const AABB& box = bvh.nodes[child].box;
+            bool enters = kParallel ? slabParallel(box, r.o, r.invD, r.parallel, t0, t1)
+                                    : slab(box, r.o, r.invD, t0, t1);
+            if (enters) kids[nk++] = Node{t0, nd.group, child};
         }
         if (nk == 0) return;
         if (nk == 2 && kids[1].tNear < kids[0].tNear) std::swap(kids[0], kids[1]);

@@ -126,6 +126,10 @@ private:
     void pushPending(std::uint32_t entry);
     std::uint32_t popPending();
     void open();  ///< opens the nearest queued node
+    /// Descends from @p nd (popped) as open() does; kParallel: the group's ray is parallel to
+    /// some slab.
+    template <bool kParallel>
+    void descend(Node nd);
     Real pendingEntry() const;
 
     /// A kernel as sum c[i] u^i, i < n (Kernel::polynomialCoefficients).
