@@ -216,3 +216,39 @@ TEST_CASE("vdb: volumeToMesh on random trees", "[vdb][random]") {
                                           << " non-manifold edges and vertices");
     CHECK(meshes > 10);
 }
+
+TEST_CASE("vdb: infinite field values are stored as the largest float of their sign", "[vdb]") {
+    // An inverse-square kernel is +inf on and inside its box skeleton (and -inf with a negative
+    // strength): the sampled grid holds those infinities; the OpenVDB grid holds +-FLT_MAX,
+    // which its mesher takes (it throws on non-finite values)
+    Program p = compile(sum({box(Vec3(-0.5, -0.5, -0.5), Vec3(0, 0.5, 0.5), 0.8, 1,
+                                 KernelSpec::inverseSquare()),
+                             box(Vec3(0.3, -0.2, -0.2), Vec3(0.6, 0.2, 0.2), 0.3, -1,
+                                 KernelSpec::inverseSquare())}));
+    SampleOptions o;
+    o.grid.voxelSize = p.scale() / 16;
+    o.bandWidth = 1;
+    SampledGrid sg = sample(p, o);
+    int posInf = 0, negInf = 0;
+    for (const SampledGrid::Block& b : sg.blocks)
+        for (float v : b.values) {
+            posInf += v == HUGE_VALF;
+            negInf += v == -HUGE_VALF;
+        }
+    REQUIRE(posInf > 0);
+    REQUIRE(negInf > 0);
+    openvdb::FloatGrid::Ptr g = toFloatGrid(sg);
+    int posMax = 0, negMax = 0, nonFinite = 0;
+    for (auto it = g->tree().cbeginValueAll(); it; ++it) {
+        float v = *it;
+        nonFinite += !std::isfinite(v);
+        posMax += v == std::numeric_limits<float>::max();
+        negMax += v == -std::numeric_limits<float>::max();
+    }
+    CHECK(nonFinite == 0);
+    CHECK(posMax >= posInf);
+    CHECK(negMax >= negInf);
+    IndexedMesh mesh = vdbVolumeToMesh(sg);
+    CHECK(!mesh.empty());
+    CHECK(analyzeMesh(mesh).boundaryEdges == 0);
+}

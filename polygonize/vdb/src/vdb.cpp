@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <ostream>
 
@@ -52,6 +53,15 @@ void initializeOpenVdb() {
     std::call_once(once, [] { openvdb::initialize(); });
 }
 
+namespace {
+/// A sample as OpenVDB takes it: its tools (volumeToMesh among them) refuse non-finite values,
+/// so the field's infinite values (an inverse-square kernel on or inside its skeleton) become
+/// the largest float of their sign.
+float vdbValue(float v) {
+    return std::isinf(v) ? std::copysign(std::numeric_limits<float>::max(), v) : v;
+}
+}  // namespace
+
 openvdb::FloatGrid::Ptr toFloatGrid(const SampledGrid& grid, const std::string& name) {
     initializeOpenVdb();
     using openvdb::Coord;
@@ -77,7 +87,7 @@ openvdb::FloatGrid::Ptr toFloatGrid(const SampledGrid& grid, const std::string& 
         Coord origin(kBlockDim * b.coord.x(), kBlockDim * b.coord.y(), kBlockDim * b.coord.z());
         auto* leaf = new openvdb::FloatTree::LeafNodeType(origin, grid.outsideValue, false);
         for (openvdb::Index i = 0; i < openvdb::Index(kBlockVoxels); ++i) {
-            leaf->setValueOnly(i, b.values[i]);
+            leaf->setValueOnly(i, vdbValue(b.values[i]));
             leaf->setActiveState(i, b.isActive(int(i)));
         }
         tree.addLeaf(leaf);
