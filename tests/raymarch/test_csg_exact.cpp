@@ -89,9 +89,22 @@ struct Scene {
     LD size() const { return LD((solid.box.hi - solid.box.lo).norm()); }
 };
 
+// Random draws are sequenced explicitly (named in the order they are made), never left to the
+// unspecified order in which a compiler evaluates function arguments: GCC and clang then build
+// the same scenes and rays from a seed.
+
+/// A vector of three draws f(), made in the order z, y, x.
+template <typename Draw>
+Vec3 drawVec(Draw&& f) {
+    Real z = f(2);
+    Real y = f(1);
+    Real x = f(0);
+    return Vec3(x, y, z);
+}
+
 Vec3 randomUnit(testing::Rng& rng) {
     while (true) {
-        Vec3 v(testing::normal(rng), testing::normal(rng), testing::normal(rng));
+        Vec3 v = drawVec([&](int) { return testing::normal(rng); });
         if (v.norm() > 1e-3) return v.normalized();
     }
 }
@@ -100,11 +113,9 @@ Vec3 randomUnit(testing::Rng& rng) {
 Affine randomAffine(testing::Rng& rng, Real shift) {
     Vec3 axis = randomUnit(rng);
     Real angle = testing::uniform(rng, 0, 360);
-    Vec3 s(testing::uniform(rng, 0.5, 2), testing::uniform(rng, 0.5, 2),
-           testing::uniform(rng, 0.5, 2));
+    Vec3 s = drawVec([&](int) { return testing::uniform(rng, 0.5, 2); });
     Affine m = Affine::rotation(axis, angle) * Affine::scaling(s);
-    m.b = shift * Vec3(testing::uniform(rng, -1, 1), testing::uniform(rng, -1, 1),
-                       testing::uniform(rng, -1, 1));
+    m.b = shift * drawVec([&](int) { return testing::uniform(rng, -1, 1); });
     return m;
 }
 
@@ -376,16 +387,16 @@ Ray randomRay(testing::Rng& rng, const AABB& box, Real& tMin, Real& tMax) {
     Vec3 c = 0.5 * (box.lo + box.hi);
     Real S = (box.hi - box.lo).norm();
     auto inBox = [&]() {
-        return Vec3(testing::uniform(rng, box.lo.x(), box.hi.x()),
-                    testing::uniform(rng, box.lo.y(), box.hi.y()),
-                    testing::uniform(rng, box.lo.z(), box.hi.z()));
+        return drawVec([&](int i) { return testing::uniform(rng, box.lo[i], box.hi[i]); });
     };
     Ray r;
     if (testing::uniform01(rng) < 0.25) {
         r.o = inBox();
         r.d = randomUnit(rng);
     } else {
-        r.o = c + S * testing::uniform(rng, 0.6, 3) * randomUnit(rng);
+        Vec3 u = randomUnit(rng);
+        Real dist = testing::uniform(rng, 0.6, 3);
+        r.o = c + S * dist * u;
         r.d = testing::uniform01(rng) < 0.85 ? Vec3((inBox() - r.o).normalized()) : randomUnit(rng);
     }
     if (testing::uniform01(rng) < 0.5) r.d *= std::pow(10.0, testing::uniform(rng, -1, 1));
@@ -482,13 +493,17 @@ Scene operatorScene(const std::string& name, const Solid& k, int v, testing::Rng
             return {name + " transform", place(k, randomAffine(rng, 0.5))};
         case 1:
             return {name + " max sphere", unite(place(k, randomAffine(rng, 0.3)), ball)};
-        case 2:
-            return {"cube difference " + name, subtract(place(cube, randomAffine(rng, 0.2)),
-                                                        place(k, randomAffine(rng, 0.3)))};
-        default:
+        case 2: {
+            Affine mk = randomAffine(rng, 0.3);
+            Affine mc = randomAffine(rng, 0.2);
+            return {"cube difference " + name, subtract(place(cube, mc), place(k, mk))};
+        }
+        default: {
+            Affine mc = randomAffine(rng, 0.2);
+            Affine mk = randomAffine(rng, 0.2);
             return {name + " difference sphere min cube",
-                    intersect(subtract(place(k, randomAffine(rng, 0.2)), ball),
-                              place(cube, randomAffine(rng, 0.2)))};
+                    intersect(subtract(place(k, mk), ball), place(cube, mc))};
+        }
     }
 }
 
@@ -510,11 +525,10 @@ Scene issueScene(bool scaled) {
     Solid part = issuePart();
     Solid all;
     for (int i = 0; i < 25; ++i) {
-        Affine m = Affine::rotation(randomUnit(rng), testing::uniform(rng, 0, 360));
+        Real angle = testing::uniform(rng, 0, 360);
+        Affine m = Affine::rotation(randomUnit(rng), angle);
         if (scaled)
-            m = m * Affine::scaling(Vec3(testing::uniform(rng, 0.6, 1.4),
-                                         testing::uniform(rng, 0.6, 1.4),
-                                         testing::uniform(rng, 0.6, 1.4)));
+            m = m * Affine::scaling(drawVec([&](int) { return testing::uniform(rng, 0.6, 1.4); }));
         m.b = Vec3(1.6 * (i % 5 - 2), 1.6 * (i / 5 - 2), testing::uniform(rng, -0.3, 0.3));
         Solid copy = place(part, m);
         all = i == 0 ? copy : unite(all, copy);
@@ -553,14 +567,16 @@ TEST_CASE("exact CSG: shared subtrees under two transforms and nested operators"
     Solid torus = kinds[2].second, supertoroid = kinds[9].second;
     Solid shared =
         subtract(torus, leaf(ImplicitShape::cube(Vec3(0, -2, -1), Vec3(2, 0, 1)), cubeBox(2)));
-    Solid twice =
-        unite(place(shared, randomAffine(rng, 0.4)), place(shared, randomAffine(rng, 0.4)));
+    Affine second = randomAffine(rng, 0.4);
+    Affine first = randomAffine(rng, 0.4);
+    Solid twice = unite(place(shared, first), place(shared, second));
     Scene a{"shared subtree under two transforms",
             subtract(twice, place(supertoroid, randomAffine(rng, 0.2)))};
     // Nested: transform(min(max(superellipsoid, quadric), transform(cylinder minus ratioquadric)))
-    Solid nestedInner =
-        intersect(unite(kinds[7].second, place(kinds[6].second, randomAffine(rng, 0.3))),
-                  place(subtract(kinds[3].second, kinds[10].second), randomAffine(rng, 0.1)));
+    Affine mInner = randomAffine(rng, 0.1);
+    Affine mQuadric = randomAffine(rng, 0.3);
+    Solid nestedInner = intersect(unite(kinds[7].second, place(kinds[6].second, mQuadric)),
+                                  place(subtract(kinds[3].second, kinds[10].second), mInner));
     Scene b{"nested operators under a transform", place(nestedInner, randomAffine(rng, 0.5))};
     for (const Scene* s : {&a, &b}) {
         CaseStats st = runScene(*s, 5000, s == &a ? 71 : 73, 4, 6);
@@ -690,7 +706,8 @@ std::vector<Expected> cubeMinusBall(const Ray& ray, const Vec3& c, Real r) {
 }
 
 Mat3 randomRotation(testing::Rng& rng) {
-    return Affine::rotation(randomUnit(rng), testing::uniform(rng, 0, 360)).A;
+    Real angle = testing::uniform(rng, 0, 360);
+    return Affine::rotation(randomUnit(rng), angle).A;
 }
 
 }  // namespace
@@ -869,9 +886,9 @@ TEST_CASE("exact CSG: rays along seams, normals from the leaf the hit is on", "[
         RayChecker checker(scene);
         CaseStats& st = checker.stats;
         for (int k = 0; k < 100; ++k) {
-            Vec3 start(-3, testing::uniform(rng, -0.7, 0.7), testing::uniform(rng, -0.7, 0.7));
-            Ray ray(start, Vec3(1, testing::uniform(rng, -0.05, 0.05),
-                                testing::uniform(rng, -0.05, 0.05)));
+            Vec3 start = drawVec([&](int i) { return i ? testing::uniform(rng, -0.7, 0.7) : -3.0; });
+            Vec3 dir = drawVec([&](int i) { return i ? testing::uniform(rng, -0.05, 0.05) : 1.0; });
+            Ray ray(start, dir);
             BlobHit h;
             bool got = checker.check(ray, 0, kInfinity, true, false, st, &h);
             checkExpected({{2, -Vec3::UnitX()}, {4, Vec3::UnitX()}}, checker.grazeMargin(),
@@ -892,7 +909,10 @@ TEST_CASE("exact CSG: rays along seams, normals from the leaf the hit is on", "[
                 Vec3 target(delta, testing::uniform(rng, -0.8, 0.8), 1);
                 Vec3 d = -Vec3::UnitZ();
                 if (k % 2)
-                    d = Affine::rotation(randomUnit(rng), testing::uniform(rng, 0, 60)).A * d;
+                {
+                    Real angle = testing::uniform(rng, 0, 60);
+                    d = Affine::rotation(randomUnit(rng), angle).A * d;
+                }
                 if (d.z() > -0.2) d = -Vec3::UnitZ();
                 Ray ray(target - 2 * d, d);
                 BlobHit h;

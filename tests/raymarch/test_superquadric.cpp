@@ -444,6 +444,10 @@ SqReference sqReference(const Ray& ray, const RefShape& sh, double tLo, double r
         stack.clear();
         stack.push_back({A, B, fA, fB});
         while (!stack.empty()) {
+            // A grazing ray is not checked, and resolving it further can take as many cells as
+            // its length over the width where the enclosures decide: along a generator of the
+            // cone that e1 = 2 makes (F constant on it), 10^7 cells
+            if (ref.margin < rho) return ref;
             Cell c = stack.back();
             stack.pop_back();
             bool same = (c.fa < 0) == (c.fb < 0);
