@@ -25,10 +25,22 @@ endif()
 if(BLOBTREE_NATIVE)
     target_compile_options(blobtree_options INTERFACE -march=native)
 endif()
+# The tests run with floating-point exceptions trapped (tests/support/fp_traps.h). GCC assumes
+# by default that they may trap (-ftrapping-math) and does not evaluate a floating-point
+# operation the source does not; clang does (both sides of a branch, a hoisted division)
+# unless told not to.
+if(BLOBTREE_BUILD_TESTS AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    target_compile_options(blobtree_options INTERFACE -ffp-exception-behavior=maytrap)
+endif()
 if(BLOBTREE_SANITIZE)
     target_compile_options(blobtree_options INTERFACE -fsanitize=address,undefined
                            -fsanitize=float-divide-by-zero -fno-omit-frame-pointer
                            -fno-sanitize-recover=undefined)
+    # Undefined behaviour inside third-party headers that we cannot change (clang)
+    if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+        target_compile_options(blobtree_options INTERFACE
+            -fsanitize-ignorelist=${PROJECT_SOURCE_DIR}/cmake/sanitizer_ignorelist.txt)
+    endif()
     target_link_options(blobtree_options INTERFACE -fsanitize=address,undefined
                         -fsanitize=float-divide-by-zero)
 endif()

@@ -3,12 +3,33 @@
 #  - replay_<name>: the function run once on every file of fuzz/corpus/<name>/ and
 #    fuzz/regressions/<name>/ (replay_main.cpp), in every build; ctest "fuzz:<name>".
 #  - fuzz_<name>: the libFuzzer binary (-fsanitize=fuzzer), with BLOBTREE_FUZZ only.
-# With BLOBTREE_FUZZ every blobtree library, test and tool is compiled with coverage
-# instrumentation (-fsanitize=fuzzer-no-link, through blobtree_options) so that the fuzzers
-# see the libraries' edges; libFuzzer's runtime and main are linked into fuzz_<name> only.
+# With BLOBTREE_FUZZ the code named by BLOBTREE_FUZZ_COVERAGE is compiled with coverage
+# instrumentation (-fsanitize=fuzzer-no-link) so that the fuzzers see its edges: ALL (the
+# default) instruments every blobtree library, test and tool, through blobtree_options; a list
+# instruments only those library targets (blobtree_scene) and source files under a module's
+# src/ (polygonize/src/mesh_file_readers.cpp), which keeps the rest of the build, the tests
+# included, at the sanitizers' speed. libFuzzer's runtime and main are linked into fuzz_<name>
+# only.
+set(BLOBTREE_FUZZ_COVERAGE ALL CACHE STRING
+    "With BLOBTREE_FUZZ: ALL, or the library targets and module source files to instrument")
 if(BLOBTREE_FUZZ)
-    target_compile_options(blobtree_options INTERFACE -fsanitize=fuzzer-no-link)
     target_link_options(blobtree_options INTERFACE -fsanitize=fuzzer-no-link)
+    if(BLOBTREE_FUZZ_COVERAGE STREQUAL "ALL")
+        target_compile_options(blobtree_options INTERFACE -fsanitize=fuzzer-no-link)
+    else()
+        foreach(_entry ${BLOBTREE_FUZZ_COVERAGE})
+            if(TARGET ${_entry})
+                target_compile_options(${_entry} PRIVATE -fsanitize=fuzzer-no-link)
+            elseif(EXISTS ${PROJECT_SOURCE_DIR}/${_entry} AND _entry MATCHES "^(.+)/src/[^/]+$")
+                set_source_files_properties(${PROJECT_SOURCE_DIR}/${_entry}
+                    DIRECTORY ${PROJECT_SOURCE_DIR}/${CMAKE_MATCH_1}
+                    PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+            else()
+                message(FATAL_ERROR "BLOBTREE_FUZZ_COVERAGE: '${_entry}' is neither a target nor "
+                                    "a source file <module>/src/<file> of this project")
+            endif()
+        endforeach()
+    endif()
 endif()
 
 # blobtree_add_fuzz_target(name DEPS ...)

@@ -9,9 +9,16 @@ target_link_libraries(blobtree_catch_main PUBLIC Catch2::Catch2)
 # evaluation, ray and meshing code.
 set(BLOBTREE_FP_TRAP_MODULES fields tree raymarch polygonize)
 
+# A regular expression: when set, each test binary is built of only its sources whose names
+# match (scripts/test-tsan.sh builds the threaded tests alone this way).
+set(BLOBTREE_TEST_SOURCE_FILTER "" CACHE STRING "Build only the test sources matching this regex")
+
 # blobtree_add_test(module SOURCES ... DEPS ...): one test binary per module.
 function(blobtree_add_test module)
     cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+    if(BLOBTREE_TEST_SOURCE_FILTER)
+        list(FILTER ARG_SOURCES INCLUDE REGEX "${BLOBTREE_TEST_SOURCE_FILTER}")
+    endif()
     add_executable(test_${module} ${ARG_SOURCES} $<TARGET_OBJECTS:blobtree_catch_main>)
     target_include_directories(test_${module} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
     target_link_libraries(test_${module} PRIVATE Catch2::Catch2 blobtree_options ${ARG_DEPS})

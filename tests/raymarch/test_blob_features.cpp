@@ -51,6 +51,7 @@
 #include <blobtree/tree/program.h>
 
 #include <catch2/catch.hpp>
+#include "support/test_stride.h"
 
 #include <algorithm>
 #include <chrono>
@@ -433,6 +434,7 @@ struct Report {
     std::map<std::string, Tally> tallies;  // "family / path"
     std::vector<std::string> failures;
     std::size_t rays = 0;
+    long scenes = 0;  // scenes given to runPaths, run or not (BLOBTREE_TEST_STRIDE)
 
     std::map<std::string, int> failureGroups;  // "what: path | scene" -> count
     void fail(const std::string& s) {
@@ -607,6 +609,7 @@ std::vector<PathSpec> pathsFor(const Scene& sc, const KernelSpec& k, const Limit
 /// run, they must agree on every ray that must hit.
 void runPaths(Report& rep, const std::string& family, Scene& sc, const KernelSpec& k, const Limits& lim,
               const std::vector<std::pair<Ray, Expect>>& rays, const std::vector<std::string>& labels) {
+    if (!testing::strideKeeps(rep.scenes++)) return;
     std::vector<std::vector<BlobHit>> results;
     std::vector<std::vector<char>> gotAll;
     for (const PathSpec& path : pathsFor(sc, k, lim)) {
@@ -1254,8 +1257,8 @@ void requireClean(const Report& rep, int minClearHits, int minClearMisses) {
     INFO("decidable rays: " << hits << " must hit, " << misses << " must miss");
     CHECK(rep.failures.empty());
     // The cases are not vacuous: enough rays are decidable either way
-    CHECK(hits >= minClearHits);
-    CHECK(misses >= minClearMisses);
+    CHECK(hits >= testing::strided(minClearHits));
+    CHECK(misses >= testing::strided(minClearMisses));
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <cmath>
 
 #include "support/dense_ray_reference.h"
+#include "support/test_stride.h"
 #include "support/random_trees.h"
 
 using namespace blobtree;
@@ -71,6 +72,7 @@ void checkGenericPath(const Tree& tree, SkeletonSet exact, bool fullIsExact) {
                     r.uniform(b.lo.z(), b.hi.z()));
         Vec3 dir = r.vec(1).normalized();
         Ray ray(target - dir * (b.diagonal() + 1), dir);
+        if (!testing::strideKeeps(k)) continue;
         Real t1 = 2 * (b.diagonal() + 1);
         Real tRef = 0, step = 0;
         bool gRef = referenceFirstHit(ref, iso, ray, 0, t1, 20000, tRef, step);
@@ -95,7 +97,7 @@ void checkGenericPath(const Tree& tree, SkeletonSet exact, bool fullIsExact) {
         CHECK(std::fabs(hOff.t - hFull.t) <= 1e-9 * p.scale());
         CHECK(hOff.n.dot(hFull.n) > 1 - 1e-9);
     }
-    CHECK(hits > 40);
+    CHECK(hits > testing::strided(40));
 
     // The image: the same silhouette as with the full allow-list, and close shading
     RenderSettings s;

@@ -10,6 +10,7 @@
 #include <blobtree/raymarch/polynomial_surface.h>
 
 #include <catch2/catch.hpp>
+#include "support/test_stride.h"
 
 #include "reference.h"
 #include "shape_stats.h"
@@ -168,6 +169,7 @@ TEST_CASE("Polynomial surfaces: Laguerre and Sturm against a __float128 referenc
     for (const Shape& sh : shapes) {
         std::vector<PolyCase> cases;
         for (int trial = 0; trial < n; ++trial) {
+            if (!testing::strideKeeps(trial)) continue;
             Rng g(seed, trial);
             Vec3 pIn = Vec3::Zero();
             bool have = false;
@@ -202,7 +204,7 @@ TEST_CASE("Polynomial surfaces: Laguerre and Sturm against a __float128 referenc
             std::string name =
                 std::string(sh.name) + (m == PolynomialRootMethod::Sturm ? " Sturm" : " Laguerre");
             ShapeStats st = runPoly(name.c_str(), cases, sh.terms, sh.scale, m);
-            checkShapeStats(st, n / 20);
+            checkShapeStats(st, testing::strided(n) / 20);
         }
     }
 }

@@ -8,6 +8,7 @@
 #include <blobtree/tree/tree.h>
 
 #include <catch2/catch.hpp>
+#include "support/test_stride.h"
 
 #include <algorithm>
 #include <cmath>
@@ -249,6 +250,7 @@ TEST_CASE("ray spans match the field and cover its support", "[tree][spans]") {
     int lazyRays = 0;
     SpanStats st;
     for (std::uint64_t seed = 1; seed <= 30; ++seed) {
+        if (!testing::strideKeeps(seed - 1)) continue;
         RandomTrees r(seed * 7919);
         Tree t = exactScene(r);
         Real iso = r.uniform(0.2, 0.8);
@@ -279,10 +281,10 @@ TEST_CASE("ray spans match the field and cover its support", "[tree][spans]") {
         }
     }
     INFO("worst span error " << st.worst << " of the field, " << st.worstOfBound << " of its bound");
-    CHECK(st.rays == 30 * 60);
-    CHECK(st.spans > 5000);
-    CHECK(st.gapSamples > 5000);
-    CHECK(lazyRays > 100);  // the first span of many rays needs only part of the BVH
+    CHECK(st.rays == testing::strided(30) * 60);
+    CHECK(st.spans > testing::strided(5000));
+    CHECK(st.gapSamples > testing::strided(5000));
+    CHECK(lazyRays > testing::strided(100));  // the first span of many rays needs only part of the BVH
 }
 
 TEST_CASE("ray spans of non-convex and many-sided polygons", "[tree][spans]") {
@@ -291,6 +293,7 @@ TEST_CASE("ray spans of non-convex and many-sided polygons", "[tree][spans]") {
     // degree 16 in d^2 (32 in t) over the long spans of grazing rays.
     SpanStats st;
     for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+        if (!testing::strideKeeps(seed - 1)) continue;
         RandomTrees r(seed * 104729);
         std::vector<Tree> prims;
         std::vector<std::vector<Vec3>> shapes;
@@ -328,8 +331,8 @@ TEST_CASE("ray spans of non-convex and many-sided polygons", "[tree][spans]") {
         }
     }
     INFO("worst span error " << st.worst << " of the field, " << st.worstOfBound << " of its bound");
-    CHECK(st.rays == 40 * 50);
-    CHECK(st.spans > 5000);
+    CHECK(st.rays == testing::strided(40) * 50);
+    CHECK(st.spans > testing::strided(5000));
 }
 
 TEST_CASE("ray spans through a polygon's concave notch", "[tree][spans]") {
