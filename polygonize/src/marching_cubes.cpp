@@ -460,7 +460,7 @@ class BlockMesher {
             Vec3 pos = points[k];
             Vec3 grad = normals[k];
             Real gv = values[k] - m_iso;
-            if (gv != 0 && !(batch.newtonStep(k, gv, grad) < tol)) {
+            if (gv != 0 && !batch.newtonStepBelow(k, gv, grad, tol)) {
                 pos = batch.polish(k, e, m_iso, tol, grad, b.iterations);
                 ++b.polished;
             }

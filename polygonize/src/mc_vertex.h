@@ -44,10 +44,11 @@ class EdgeBatch {
     /// @p gradient gets grad f at the returned point.
     Vec3 polish(std::size_t k, Evaluator& ev, Real iso, Real tolerance, Vec3& gradient,
                 std::size_t& iterations) const;
-    /// Change of t the Newton step from edge @p k's point would make, given f - iso and the
-    /// gradient there.
-    Real newtonStep(std::size_t k, Real g, const Vec3& gradient) const {
-        return std::fabs(g / gradient.dot(m_edges[k].d));
+    /// Whether the Newton step from edge @p k's point, given f - iso and the gradient there,
+    /// would change t by less than @p tolerance. Compared without dividing: the gradient may be
+    /// orthogonal to the edge (zero at a critical point), and then no step is small.
+    bool newtonStepBelow(std::size_t k, Real g, const Vec3& gradient, Real tolerance) const {
+        return std::fabs(g) < tolerance * std::fabs(gradient.dot(m_edges[k].d));
     }
     /// Runs the lock-step search on every edge added since clear().
     void solve(Evaluator& ev, Real iso, Real tolerance, int maxIterations, std::size_t& iterations);
