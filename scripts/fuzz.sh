@@ -14,6 +14,8 @@
 #              repository.
 #   RSS_LIMIT_MB (default 2048), TIMEOUT (seconds per input, default 10), JOBS (build, 2),
 #   PARALLEL   how many targets run at the same time (default 1; each is one process).
+#   SEED       libFuzzer's random seed (default: libFuzzer draws one). With a seed, a run
+#              tries the same inputs in the same order, as many as the time allows.
 # Exit status: 0 if no target found anything, 1 if one did (the crash files are printed),
 # 2 for a usage or build error.
 set -u -o pipefail
@@ -33,6 +35,14 @@ jobs=${JOBS:-2}
 rss_limit=${RSS_LIMIT_MB:-2048}
 timeout=${TIMEOUT:-10}
 parallel=${PARALLEL:-1}
+seed_option=()
+if [ -n "${SEED:-}" ]; then
+    if ! [[ "$SEED" =~ ^[0-9]+$ ]]; then
+        echo "fuzz.sh: SEED must be a non-negative integer, not '$SEED'" >&2
+        exit 2
+    fi
+    seed_option=(-seed="$SEED")
+fi
 if ! [[ "$parallel" =~ ^[0-9]+$ ]] || [ "$parallel" -lt 1 ]; then
     echo "fuzz.sh: PARALLEL must be a positive integer, not '$parallel'" >&2
     exit 2
@@ -71,7 +81,7 @@ run_target() {
     local log="$work_dir/$t/fuzz.log"
     local mark="$work_dir/$t/.started"
     touch "$mark"
-    "$exe" -max_total_time="$seconds" -rss_limit_mb="$rss_limit" -timeout="$timeout" \
+    "$exe" "${seed_option[@]}" -max_total_time="$seconds" -rss_limit_mb="$rss_limit" -timeout="$timeout" \
         -print_final_stats=1 -artifact_prefix="$artifacts/" "$corpus" >"$log" 2>&1
     local rc=$?
     {

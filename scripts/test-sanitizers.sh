@@ -25,6 +25,8 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
 export BLOBTREE_TEST_STRIDE=${BLOBTREE_TEST_STRIDE:-4}
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
 tested=$(date +%s)
-BUILD_DIR=$BUILD_DIR PARALLEL=3 scripts/fuzz.sh "${FUZZ_SECONDS:-60}"
+# A fixed seed: the smoke run tries the same inputs on every run (as many as the time allows),
+# so that what it finds is found again on the same commit; scripts/fuzz.sh alone draws one
+BUILD_DIR=$BUILD_DIR PARALLEL=3 SEED=${FUZZ_SEED:-1} scripts/fuzz.sh "${FUZZ_SECONDS:-60}"
 echo "sanitizers: build $((built - start)) s, tests $((tested - built)) s," \
      "fuzzing $(($(date +%s) - tested)) s"
