@@ -18,8 +18,10 @@
 //             each in a child process, with wall time and the child's peak resident memory.
 //
 // Usage: bench_stress [--quick] [--only SECTION] [--case NAME] [--threads N] [--blobtree PATH]
-//                     [--dir DIR]
+//                     [--dir DIR] [--rays N]
 //   --case: the rays and offsets sections run only the cases whose name contains NAME.
+//   --rays: the rays section's rays per case (default 200000, over the five scales; a fifth
+//   of that for the superellipsoids).
 //   --quick: about 1/100 of the counts (a smoke run). DIR (default /tmp) holds the scratch
 //   files of the command-line sections.
 
@@ -82,6 +84,7 @@ struct Options {
     std::string cli = BLOBTREE_BENCH_CLI;
     std::string dir = "/tmp";
     std::string only_case;  ///< rays and offsets: only the cases whose name contains this
+    std::size_t raysPerCase = 200000;  ///< the rays section, over its five scales
 };
 
 double now() {
@@ -309,7 +312,7 @@ const LD kGraze = 2e-5L;  ///< crossings closer than this (x scale) to a neighbo
 
 void sectionRays(const Options& o) {
     const double scales[] = {1e-6, 1e-3, 1, 1e3, 1e6};
-    const std::size_t perScale = count(o, 40000);
+    const std::size_t perScale = count(o, std::max<std::size_t>(1, o.raysPerCase / 5));
     std::printf("\n### 1. Rays\n\n");
     std::printf(
         "%zu rays per case and scale (%zu per case; a fifth of that for the superellipsoids, "
@@ -1540,11 +1543,23 @@ int main(int argc, char** argv) {
             o.dir = value();
         else if (a == "--case")
             o.only_case = value();
+        else if (a == "--rays") {
+            std::string v = value();
+            char* end = nullptr;
+            unsigned long long n = std::strtoull(v.c_str(), &end, 10);
+            if (*end || n < 5 || v[0] == '-') {
+                std::fprintf(stderr, "bench_stress: --rays needs a count of at least 5, not \"%s\"\n",
+                             v.c_str());
+                return 2;
+            }
+            o.raysPerCase = std::size_t(n);
+        }
         else {
             std::fprintf(
                 stderr,
                 "usage: bench_stress [--quick] [--only rays|meshes|lipschitz|offsets|"
-                "badinput|large] [--case NAME] [--threads N] [--blobtree PATH] [--dir DIR]\n");
+                "badinput|large] [--case NAME] [--threads N] [--blobtree PATH] [--dir DIR] "
+                "[--rays N]\n");
             return 2;
         }
     }
