@@ -89,22 +89,13 @@ struct Scene {
     LD size() const { return LD((solid.box.hi - solid.box.lo).norm()); }
 };
 
-// Random draws are sequenced explicitly (named in the order they are made), never left to the
+// Random draws are sequenced explicitly (named locals, testing::drawVec), never left to the
 // unspecified order in which a compiler evaluates function arguments: GCC and clang then build
 // the same scenes and rays from a seed.
 
-/// A vector of three draws f(), made in the order z, y, x.
-template <typename Draw>
-Vec3 drawVec(Draw&& f) {
-    Real z = f(2);
-    Real y = f(1);
-    Real x = f(0);
-    return Vec3(x, y, z);
-}
-
 Vec3 randomUnit(testing::Rng& rng) {
     while (true) {
-        Vec3 v = drawVec([&](int) { return testing::normal(rng); });
+        Vec3 v = testing::drawVec([&](int) { return testing::normal(rng); });
         if (v.norm() > 1e-3) return v.normalized();
     }
 }
@@ -113,9 +104,9 @@ Vec3 randomUnit(testing::Rng& rng) {
 Affine randomAffine(testing::Rng& rng, Real shift) {
     Vec3 axis = randomUnit(rng);
     Real angle = testing::uniform(rng, 0, 360);
-    Vec3 s = drawVec([&](int) { return testing::uniform(rng, 0.5, 2); });
+    Vec3 s = testing::drawVec([&](int) { return testing::uniform(rng, 0.5, 2); });
     Affine m = Affine::rotation(axis, angle) * Affine::scaling(s);
-    m.b = shift * drawVec([&](int) { return testing::uniform(rng, -1, 1); });
+    m.b = shift * testing::drawVec([&](int) { return testing::uniform(rng, -1, 1); });
     return m;
 }
 
@@ -387,7 +378,7 @@ Ray randomRay(testing::Rng& rng, const AABB& box, Real& tMin, Real& tMax) {
     Vec3 c = 0.5 * (box.lo + box.hi);
     Real S = (box.hi - box.lo).norm();
     auto inBox = [&]() {
-        return drawVec([&](int i) { return testing::uniform(rng, box.lo[i], box.hi[i]); });
+        return testing::drawVec([&](int i) { return testing::uniform(rng, box.lo[i], box.hi[i]); });
     };
     Ray r;
     if (testing::uniform01(rng) < 0.25) {
@@ -528,7 +519,7 @@ Scene issueScene(bool scaled) {
         Real angle = testing::uniform(rng, 0, 360);
         Affine m = Affine::rotation(randomUnit(rng), angle);
         if (scaled)
-            m = m * Affine::scaling(drawVec([&](int) { return testing::uniform(rng, 0.6, 1.4); }));
+            m = m * Affine::scaling(testing::drawVec([&](int) { return testing::uniform(rng, 0.6, 1.4); }));
         m.b = Vec3(1.6 * (i % 5 - 2), 1.6 * (i / 5 - 2), testing::uniform(rng, -0.3, 0.3));
         Solid copy = place(part, m);
         all = i == 0 ? copy : unite(all, copy);
@@ -886,8 +877,8 @@ TEST_CASE("exact CSG: rays along seams, normals from the leaf the hit is on", "[
         RayChecker checker(scene);
         CaseStats& st = checker.stats;
         for (int k = 0; k < 100; ++k) {
-            Vec3 start = drawVec([&](int i) { return i ? testing::uniform(rng, -0.7, 0.7) : -3.0; });
-            Vec3 dir = drawVec([&](int i) { return i ? testing::uniform(rng, -0.05, 0.05) : 1.0; });
+            Vec3 start = testing::drawVec([&](int i) { return i ? testing::uniform(rng, -0.7, 0.7) : -3.0; });
+            Vec3 dir = testing::drawVec([&](int i) { return i ? testing::uniform(rng, -0.05, 0.05) : 1.0; });
             Ray ray(start, dir);
             BlobHit h;
             bool got = checker.check(ray, 0, kInfinity, true, false, st, &h);

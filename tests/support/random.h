@@ -7,6 +7,8 @@
 // a seed means the same numbers everywhere (the normal draws up to the last bits of the
 // platform's log and cos).
 
+#include <Eigen/Core>
+
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -15,6 +17,17 @@
 namespace blobtree::testing {
 
 using Rng = std::mt19937_64;
+
+/// A vector of three draws f(i) (i the coordinate), made in the order z, y, x whatever the
+/// compiler: the order in which it evaluates the arguments of Vec3(f(0), f(1), f(2)) is
+/// unspecified, and GCC and clang differ.
+template <typename Draw>
+Eigen::Vector3d drawVec(Draw&& f) {
+    double z = f(2);
+    double y = f(1);
+    double x = f(0);
+    return Eigen::Vector3d(x, y, z);
+}
 
 /// Uniform in [0, 1): the top 53 bits of one draw times 2^-53.
 inline double uniform01(Rng& rng) { return double(rng() >> 11) * 0x1p-53; }
