@@ -1,4 +1,5 @@
 blobtree_add_module(tree
     SOURCES src/tree.cpp src/compile.cpp src/evaluator.cpp src/eval_point.cpp src/eval_batch.cpp
-            src/eval_interval.cpp src/specialize.cpp src/ray_spans.cpp
-    DEPS blobtree::fields)
+            src/eval_interval.cpp src/specialize.cpp src/ray_spans.cpp src/particles.cpp
+    DEPS blobtree::fields
+    PRIVATE_DEPS blobtree_parallel)

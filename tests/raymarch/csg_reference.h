@@ -286,6 +286,21 @@ class CsgReference {
                 Real f = primitiveField(r.node->primitive(), pd, m_params.threshold(), &grad);
                 return lift(p, f, grad) - T(iso);
             }
+            case NodeType::Particles: {
+                // The particles as point primitives, summed in index order
+                const ParticleSet& ps = r.node->particles();
+                Vec3 pd(double(valueOf(p[0])), double(valueOf(p[1])), double(valueOf(p[2])));
+                Real f = 0;
+                Vec3 grad = Vec3::Zero();
+                for (std::size_t j = 0; j < ps.size(); ++j) {
+                    Primitive prim{PointSkeleton{ps.position(j)}, ps.radiusOf(j),
+                                   ps.strengthOf(j), ps.input.kernel};
+                    Vec3 gj;
+                    f += primitiveField(prim, pd, m_params.threshold(), &gj);
+                    grad += gj;
+                }
+                return lift(p, f, grad) - T(iso);
+            }
             case NodeType::Sum: {
                 T s = eval(r.kids[0], p);
                 for (std::size_t i = 1; i < r.kids.size(); ++i) s = s + eval(r.kids[i], p) + T(iso);
@@ -315,6 +330,7 @@ class CsgReference {
         switch (r.type) {
             case NodeType::Implicit:
             case NodeType::Primitive:
+            case NodeType::Particles:
             case NodeType::Sum: {
                 Dual v = eval(index, p);
                 out.push_back(sign > 0 ? v : -v);

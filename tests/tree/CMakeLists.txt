@@ -1,3 +1,3 @@
 blobtree_add_test(tree
-    SOURCES test_tree.cpp test_program.cpp test_ray_spans.cpp
+    SOURCES test_tree.cpp test_program.cpp test_ray_spans.cpp test_particles.cpp
     DEPS blobtree::tree)

@@ -287,6 +287,7 @@ std::size_t liveClauses(detail::Op op) {
         case Op::Instances:
         case Op::Call:
         case Op::Implicit:
+        case Op::Particles:
             return 1;
         case Op::Add:
         case Op::Max:
@@ -305,11 +306,13 @@ std::size_t liveClauses(detail::Op op) {
 TEST_CASE("compaction keeps the clauses the opcode table's register operands read",
           "[program][specialize]") {
     using namespace blobtree::detail;
-    // A root tape with a primitive group, an instance group and an implicit leaf to borrow.
+    // A root tape with a primitive group, an instance group, an implicit leaf and a particle
+    // set to borrow.
     Tree shared = sum({point(Vec3(0, 0, 0), 1), point(Vec3(0.5, 0, 0), 0.8)});
     Tree scene =
         sum({shared.translated(Vec3(0.3, 0, 0)), shared.translated(Vec3(-0.3, 0.2, 0)),
-             point(Vec3(0, 0.4, 0), 0.8), implicit(ImplicitShape::sphere(Vec3(0.1, 0, 0.2), 0.6))});
+             point(Vec3(0, 0.4, 0), 0.8), implicit(ImplicitShape::sphere(Vec3(0.1, 0, 0.2), 0.6)),
+             particles({Vec3(0.2, 0.1, 0), Vec3(-0.1, 0.3, 0.1)}, 0.7)});
     FieldParams fp;
     fp.iso = 0.4;
     Program src = compile(scene, fp);
@@ -318,6 +321,7 @@ TEST_CASE("compaction keeps the clauses the opcode table's register operands rea
     REQUIRE(!st.prims.empty());
     REQUIRE(!st.instGroups.empty());
     REQUIRE(!st.implicits.empty());
+    REQUIRE(!st.particles.empty());
     REQUIRE(!sd.instances->empty());
     auto programOf = [&](const Tape& t) {
         auto d = std::make_shared<ProgramData>(sd);
@@ -333,6 +337,7 @@ TEST_CASE("compaction keeps the clauses the opcode table's register operands rea
         t.prims = st.prims;
         t.instGroups = st.instGroups;
         t.implicits = st.implicits;
+        t.particles = st.particles;
         t.constants = {0.375};
         t.support = st.support;
         // Operand a reads r2 if a register, b reads r3; index operands name entry 0.

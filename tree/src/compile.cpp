@@ -139,6 +139,19 @@ private:
                     in.zeroSupport = AABB::entire();
                     if (n->shape().bounds().isFinite()) in.nominal = n->shape().bounds();
                     break;
+                case NodeType::Particles: {
+                    const ParticleSet& ps = n->particles();
+                    in.primitives = std::max<std::uint64_t>(1, ps.size());
+                    if (ps.size() > 0) {
+                        Kernel k = Kernel::resolve(
+                            ps.input.kernel, ps.uniformStrength() ? ps.input.strength : 1, tau);
+                        if (k.aCut > 0)
+                            in.zeroSupport = ps.centres.inflated(
+                                nextUp(ps.maxRadius * k.aCut * (1 + gamma(2))));
+                        in.nominal = ps.centres.inflated(ps.maxRadius);
+                    }
+                    break;
+                }
                 default: {
                     int depth = 0;
                     for (const Tree& c : n->children) {
@@ -405,6 +418,20 @@ private:
                     m_values.push_back(r);
                     break;
                 }
+                case NodeType::Particles: {
+                    std::uint32_t pi = std::uint32_t(t.particles.size());
+                    auto it = m_particleGroups.find({n, frame});
+                    if (it == m_particleGroups.end())
+                        it = m_particleGroups
+                                 .emplace(std::make_pair(n, frame),
+                                          makeParticleGroup(n->particles(), frame, m_params))
+                                 .first;
+                    t.particles.push_back(it->second);
+                    std::uint32_t r = allocRegister(t);
+                    emit(t, Op::Particles, r, pi);
+                    m_values.push_back(r);
+                    break;
+                }
                 case NodeType::Difference:
                     tasks.push_back({Task::FinishDiff, n, frame, 0});
                     tasks.push_back({Task::Visit, n->children[1].id(), frame, 0});
@@ -466,6 +493,9 @@ private:
     std::vector<Pending> m_pending;
     std::map<std::pair<std::uint32_t, const Node*>, std::uint32_t> m_frameMemo;
     std::size_t m_clauseCount = 0;
+    /// Particle sets compiled, per node and frame (one tape may use a set more than once).
+    std::map<std::pair<const Node*, std::uint32_t>, std::shared_ptr<const ParticleGroup>>
+        m_particleGroups;
 };
 
 }  // namespace
@@ -507,6 +537,14 @@ ProgramStats Program::stats() const {
                 using S = typename decltype(kind)::type;
                 for (const S& sk : g.table<S>()) s.bytes += sizeof(S) + heapBytes(sk);
             });
+        }
+        for (const auto& pg : t.particles) {
+            const detail::ParticleGroup& g = *pg;
+            s.primitives += g.size();
+            s.bytes += sizeof(detail::ParticleGroup) + g.pos.capacity() * sizeof(Vec3) +
+                       (g.strength.capacity() + g.radius.capacity()) * sizeof(Real) +
+                       g.grid.keys.capacity() * sizeof(std::uint64_t) +
+                       g.grid.start.capacity() * sizeof(std::uint32_t);
         }
         for (const detail::InstGroup& g : t.instGroups) s.bvhNodes += g.bvh.nodes.size();
     }

@@ -270,6 +270,10 @@ void batchTape(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out, 
                         o[i] = d.params.iso - leaf.shape.value(toFrame(t, leaf.frame, p[i]));
                     break;
                 }
+                case Op::Particles:
+                    for (std::size_t i = 0; i < m; ++i)
+                        o[i] = evalParticles(t, *t.particles[c.a], p[i], nullptr);
+                    break;
                 case Op::Add:
                     for (std::size_t i = 0; i < m; ++i) o[i] = a[i] + b[i];
                     break;
@@ -361,6 +365,13 @@ void batchTapeGradients(const ProgramData& d, const Vec3* pts, std::size_t n, Re
                     }
                     break;
                 }
+                case Op::Particles:
+                    for (std::size_t i = 0; i < m; ++i) {
+                        Vec3 g;
+                        Real v = evalParticles(t, *t.particles[c.a], p[i], &g);
+                        setPoint(c.out, i, v, g);
+                    }
+                    break;
                 case Op::Add:
                     for (std::size_t i = 0; i < m; ++i) val(c.out)[i] = val(c.a)[i] + val(c.b)[i];
                     for (int a = 0; a < 3; ++a)

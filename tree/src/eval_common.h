@@ -120,6 +120,19 @@ Real evalInstance(const ProgramData& d, const Instance& inst, const Vec3& p, Vec
 Real evalInstGroup(const ProgramData& d, const InstGroup& g, const Vec3& p, Vec3* grad,
                    EvalScratch& s, int depth);
 
+// Particle sets (particles.cpp).
+
+/// A particle set at tape point p (the sum over the particles within reach), gradient mapped
+/// back by the frame's A^T.
+Real evalParticles(const Tape& t, const ParticleGroup& g, const Vec3& p, Vec3* grad);
+/// Range of a particle set over a box: the sum of the ranges of the particles that reach it,
+/// or the whole set's range when more than 2^16 particles lie in the box's cells.
+Interval boundParticles(const Tape& t, const ParticleGroup& g, const AABB& box);
+/// Bound of |grad| of a particle set over a box (likewise).
+Real lipParticles(const Tape& t, const ParticleGroup& g, const AABB& box);
+/// Particles in the grid cells near frame box @p qbox, counted until they pass @p limit.
+std::size_t particleCandidates(const ParticleGroup& g, const AABB& qbox, std::size_t limit);
+
 // Batches (eval_batch.cpp).
 
 /// The root tape at @p n points, kChunk points per pass over the clauses.

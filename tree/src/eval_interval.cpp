@@ -72,6 +72,7 @@ Interval boundClause(const ProgramData& d, const Tape& t, const Clause& c, const
             AABB q = leaf.frame == 0 ? box : box.transformed(t.frames[leaf.frame].localFromTape);
             return Interval(d.params.iso) - leaf.shape.range(q);
         }
+        case Op::Particles: return boundParticles(t, *t.particles[c.a], box);
         case Op::Add: return iv[c.a] + iv[c.b];
         case Op::Max: return max(iv[c.a], iv[c.b]);
         case Op::Min: return min(iv[c.a], iv[c.b]);
@@ -155,6 +156,7 @@ Real lipTape(const ProgramData& d, std::uint32_t tape, const AABB& box, EvalScra
                 r = leaf.shape.gradientBound(q) * f;
                 break;
             }
+            case Op::Particles: r = lipParticles(t, *t.particles[c.a], box); break;
             case Op::Add: r = (l[c.a] + l[c.b]) * (1 + gamma(1)); break;
             case Op::Max:
             case Op::Min:

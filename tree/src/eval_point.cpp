@@ -158,6 +158,9 @@ Real evalTape(const ProgramData& d, std::uint32_t tape, const Vec3& p, Vec3* gra
                 }
                 break;
             }
+            case Op::Particles:
+                v[c.out] = evalParticles(t, *t.particles[c.a], p, wantG ? &g[c.out] : nullptr);
+                break;
             case Op::Add:
                 v[c.out] = v[c.a] + v[c.b];
                 if (wantG) g[c.out] = g[c.a] + g[c.b];

@@ -17,6 +17,7 @@ enum class Op : std::uint8_t {
     Instances,  ///< out = group a (InstGroup)
     Call,       ///< out = instance a (unbounded support)
     Implicit,   ///< out = iso - F_a (in the leaf's frame)
+    Particles,  ///< out = particle set a (ParticleGroup)
     Add,        ///< out = a + b
     Max,        ///< out = max(a, b) (a on ties)
     Min,        ///< out = min(a, b) (a on ties)
@@ -43,6 +44,7 @@ enum class Operand : std::uint8_t {
     InstGroup,  ///< index into Tape::instGroups
     Instance,   ///< index into ProgramData::instances (a sub-program call)
     Implicit,   ///< index into Tape::implicits (the leaf holds its frame)
+    Particles,  ///< index into Tape::particles (the group holds its frame)
 };
 
 /// Facts about one opcode. The mode columns describe the code of that mode (the file named),
@@ -106,6 +108,16 @@ inline constexpr OpInfo kOps[] = {
      "iso - [F] over the frame box",
      "the shape's gradient bound over the frame box times the frame's norm",
      "kept"},
+    {Op::Particles, "Particles", Operand::Particles, Operand::None, false,
+     "sum of s_j K over the particles in the grid cells within reach of the frame point, g "
+     "mapped back by the frame's A^T",
+     "point evaluation per point",
+     "sum of the ranges of the particles whose support reaches the frame box; the whole set's "
+     "range when more than 2^16 particles lie in the box's cells",
+     "sum of |s_j| L(K) / R_j over the particles whose box overlaps the frame box (the whole "
+     "set's sum beyond 2^16), times the frame's norm, times 1 + gamma(4)",
+     "a primitive group of the point members that reach the box, as for Prims (none: "
+     "constant 0); kept, shared, when more than 2^16 particles lie in the box's cells"},
     {Op::Add, "Add", Operand::Register, Operand::Register, true,
      "f = a + b, g = ga + gb",
      "a + b",

@@ -6,6 +6,7 @@
 
 #include "opcodes.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <tuple>
@@ -102,6 +103,98 @@ struct Frame {
     Real norm = 1;     ///< spectral norm of A
 };
 
+/// Cells of side `cell` over a point set, keyed x fastest ((iz dims[1] + iy) dims[0] + ix),
+/// the points sorted by key: the cells a box overlaps are one contiguous range of points per
+/// row of cells. Built in O(N) passes and a radix sort (particle_group.cpp).
+struct ParticleGrid {
+    Vec3 origin = Vec3::Zero();
+    Real cell = 1, inv = 1;
+    std::int64_t dims[3] = {1, 1, 1};
+    std::vector<std::uint64_t> keys;   ///< occupied cells, ascending
+    std::vector<std::uint32_t> start;  ///< keys.size() + 1 offsets into the sorted points
+
+    /// Builds the grid over @p pos with cells of at least @p cellSize (larger where the
+    /// bounds span more than 2^20 cells); returns the order: sorted slot -> index in @p pos.
+    std::vector<std::uint32_t> build(const std::vector<Vec3>& pos, Real cellSize);
+    /// Cell coordinate of x along @p axis, clamped to the grid (NaN and -inf give 0). Monotone
+    /// in x, so a point inside a box has coordinates between the box corners'.
+    std::int64_t coord(Real x, int axis) const {
+        Real t = (x - origin[axis]) * inv;
+        if (!(t >= 0)) return 0;
+        Real top = Real(dims[axis] - 1);
+        return t >= top ? dims[axis] - 1 : std::int64_t(t);
+    }
+    std::uint64_t key(std::int64_t ix, std::int64_t iy, std::int64_t iz) const {
+        return (std::uint64_t(iz) * std::uint64_t(dims[1]) + std::uint64_t(iy)) *
+                   std::uint64_t(dims[0]) +
+               std::uint64_t(ix);
+    }
+    /// Calls f(begin, end) for ranges of sorted slots that together hold every point of the
+    /// cells overlapping @p box (a superset of the points inside it), in ascending order.
+    template <typename F>
+    void forEachRange(const AABB& box, F&& f) const;
+};
+
+/// A particle set compiled: the particles in the grid's order, with their support radius R_j
+/// and strength s_j (one value for all when the arrays are empty), one kernel.
+struct ParticleGroup {
+    std::uint32_t frame = 0;
+    Kernel kernel;
+    Real uCut = 1;                 ///< kernel.aCut^2
+    std::vector<Vec3> pos;
+    std::vector<Real> strength, radius;
+    Real uniformStrength = 1, uniformRadius = 1, uniformInvR2 = 1;
+    /// Half-width of the largest support box, nextUp(R_j aCut (1 + gamma(2))): a particle
+    /// contributes only inside [x_j - reach, x_j + reach].
+    Real reach = 0;
+    ParticleGrid grid;
+    AABB support;       ///< union of the support boxes (frame coordinates)
+    Interval total;     ///< range of the whole set's field anywhere
+    Real lipTotal = 0;  ///< sum of |s_j| L(K) / R_j
+    std::size_t size() const { return pos.size(); }
+    Real s(std::size_t j) const { return strength.empty() ? uniformStrength : strength[j]; }
+    Real R(std::size_t j) const { return radius.empty() ? uniformRadius : radius[j]; }
+    /// Support box half-width of particle j (as a point primitive's, makePrimGroup).
+    Real halfWidth(std::size_t j) const {
+        return radius.empty() ? reach : nextUp(radius[j] * kernel.aCut * (1 + gamma(2)));
+    }
+};
+
+template <typename F>
+void ParticleGrid::forEachRange(const AABB& box, F&& f) const {
+    if (keys.empty() || box.empty()) return;
+    std::int64_t lo[3], hi[3];
+    std::uint64_t rows = 1;
+    for (int a = 0; a < 3; ++a) {
+        lo[a] = coord(box.lo[a], a);
+        hi[a] = coord(box.hi[a], a);
+        if (a > 0) rows *= std::uint64_t(hi[a] - lo[a] + 1);
+    }
+    if (rows > keys.size()) {  // a large box: scan the occupied cells
+        for (std::size_t c = 0; c < keys.size(); ++c) {
+            std::uint64_t k = keys[c];
+            std::int64_t ix = std::int64_t(k % std::uint64_t(dims[0]));
+            std::uint64_t r = k / std::uint64_t(dims[0]);
+            std::int64_t iy = std::int64_t(r % std::uint64_t(dims[1]));
+            std::int64_t iz = std::int64_t(r / std::uint64_t(dims[1]));
+            if (ix >= lo[0] && ix <= hi[0] && iy >= lo[1] && iy <= hi[1] && iz >= lo[2] &&
+                iz <= hi[2])
+                f(start[c], start[c + 1]);
+        }
+        return;
+    }
+    const std::uint64_t* kb = keys.data();
+    const std::uint64_t* ke = kb + keys.size();
+    for (std::int64_t iz = lo[2]; iz <= hi[2]; ++iz)
+        for (std::int64_t iy = lo[1]; iy <= hi[1]; ++iy) {
+            std::uint64_t k0 = key(lo[0], iy, iz), k1 = key(hi[0], iy, iz);
+            const std::uint64_t* it = std::lower_bound(kb, ke, k0);
+            const std::uint64_t* jt = it;
+            while (jt != ke && *jt <= k1) ++jt;
+            if (jt != it) f(start[std::size_t(it - kb)], start[std::size_t(jt - kb)]);
+        }
+}
+
 struct ImplicitLeaf {
     ImplicitShape shape;
     std::uint32_t frame = 0;
@@ -112,6 +205,8 @@ struct Tape {
     std::vector<PrimGroup> prims;
     std::vector<InstGroup> instGroups;
     std::vector<ImplicitLeaf> implicits;
+    /// Shared: specialised tapes that keep a particle set do not copy it.
+    std::vector<std::shared_ptr<const ParticleGroup>> particles;
     std::vector<Frame> frames;     ///< frame 0 is the identity
     std::vector<Real> constants;
     std::uint32_t registers = 0;
@@ -132,6 +227,14 @@ struct ProgramData {
     /// otherwise and in specialised programs.
     Tree tree;
 };
+
+/// Compiles particle set @p set in frame @p frame (particle_group.cpp).
+std::shared_ptr<const ParticleGroup> makeParticleGroup(const ParticleSet& set, std::uint32_t frame,
+                                                       const FieldParams& params);
+/// The point members of @p g whose support reaches frame box @p qbox (distance range below the
+/// cut), as a primitive group of point skeletons with the fields a group of point nodes would
+/// have; @p bvhAbove as for PrimGroup::subset.
+PrimGroup particleSubset(const ParticleGroup& g, const AABB& qbox, std::size_t bvhAbove);
 
 /// Builds the runs and, for groups of more than @p bvhAbove members, the BVH of a group whose
 /// members are filled in.

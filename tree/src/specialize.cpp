@@ -158,6 +158,24 @@ Tape specializeTape(const ProgramData& d, const Tape& t, const AABB& box, EvalSc
             }
             case Op::Call: result = reg(emit(Op::Call, c.a, 0)); break;
             case Op::Implicit: result = reg(emit(Op::Implicit, c.a, 0)); break;
+            case Op::Particles: {
+                const std::shared_ptr<const ParticleGroup>& g = t.particles[c.a];
+                AABB qbox = g->frame == 0 ? box : box.transformed(t.frames[g->frame].localFromTape);
+                constexpr std::size_t kLimit = std::size_t(1) << 16;
+                if (particleCandidates(*g, qbox, kLimit) > kLimit) {
+                    nt.particles.push_back(g);
+                    result = reg(emit(Op::Particles, std::uint32_t(nt.particles.size() - 1), 0));
+                    break;
+                }
+                PrimGroup sub = particleSubset(*g, qbox, 2048);
+                if (sub.size() == 0) {
+                    result = constant(0);
+                } else {
+                    nt.prims.push_back(std::move(sub));
+                    result = reg(emit(Op::Prims, std::uint32_t(nt.prims.size() - 1), 0));
+                }
+                break;
+            }
             case Op::Add: {
                 const Val &a = cur[c.a], &b = cur[c.b];
                 if (a.isConst && b.isConst) result = constant(a.c + b.c);

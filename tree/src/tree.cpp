@@ -62,6 +62,7 @@ const char* nodeTypeName(NodeType t) {
     switch (t) {
         case NodeType::Primitive: return "primitive";
         case NodeType::Implicit: return "implicit";
+        case NodeType::Particles: return "particles";
         case NodeType::Sum: return "sum";
         case NodeType::Max: return "max";
         case NodeType::Min: return "min";
@@ -231,6 +232,15 @@ AABB primitiveSupport(const Primitive& p, Real threshold) {
     return b.inflated(nextUp(p.radius * k.aCut * (1 + gamma(2))));
 }
 
+/// Box outside which a particle set's field is 0: the centres inflated by the largest support.
+AABB particleSupport(const ParticleSet& ps, Real threshold) {
+    if (ps.size() == 0) return AABB();
+    Kernel k =
+        Kernel::resolve(ps.input.kernel, ps.uniformStrength() ? ps.input.strength : 1, threshold);
+    if (k.aCut <= 0) return AABB();
+    return ps.centres.inflated(nextUp(ps.maxRadius * k.aCut * (1 + gamma(2))));
+}
+
 }  // namespace
 
 TreeInfo describe(const Tree& tree) {
@@ -267,6 +277,11 @@ TreeInfo describe(const Tree& tree) {
             c = (kMax - c < m) ? kMax : c + m;
         }
         info.expandedNodes = (kMax - info.expandedNodes < m) ? kMax : info.expandedNodes + m;
+        if (n->type == NodeType::Particles) {
+            std::uint64_t np = n->particles().size();
+            std::uint64_t add = (np != 0 && m > kMax / np) ? kMax : m * np;
+            info.particles = (kMax - info.particles < add) ? kMax : info.particles + add;
+        }
         if (parents[n] > 1) ++info.sharedNodes;
     }
     std::sort(counts.begin(), counts.end());
@@ -293,13 +308,17 @@ AABB solidBounds(const Tree& tree, Real level, const FieldParams& params) {
                 return n->primitive().strength > 0 ? primitiveSupport(n->primitive(), tau) : AABB();
             case NodeType::Implicit:
                 return lv >= params.iso ? n->shape().bounds() : AABB::entire();
+            case NodeType::Particles:
+                if (lv < 0) return AABB::entire();
+                return particleSupport(n->particles(), tau);
             default: break;
         }
         return AABB();
     };
     for (const Node* n : order) {
         Two t;
-        if (n->type == NodeType::Primitive || n->type == NodeType::Implicit) {
+        if (n->type == NodeType::Primitive || n->type == NodeType::Implicit ||
+            n->type == NodeType::Particles) {
             t.atLevel = boundAt(n, level, nullptr, 0);
             t.atZero = boundAt(n, 0, nullptr, 0);
         } else {
@@ -349,6 +368,7 @@ AABB zeroSupport(const Tree& tree, const FieldParams& params) {
         AABB r;
         switch (n->type) {
             case NodeType::Primitive: r = primitiveSupport(n->primitive(), tau); break;
+            case NodeType::Particles: r = particleSupport(n->particles(), tau); break;
             case NodeType::Implicit:
             case NodeType::Difference: r = AABB::entire(); break;
             case NodeType::Sum:
@@ -397,6 +417,20 @@ Real ReferenceEvaluator::valueAndGradient(const Vec3& p, Vec3& gradient) const {
 Real ReferenceEvaluator::eval(const Node& n, const Vec3& p, Vec3* g) const {
     switch (n.type) {
         case NodeType::Primitive: return primitiveField(n.primitive(), p, m_params.threshold(), g);
+        case NodeType::Particles: {
+            // Brute force: every particle as a point primitive, summed in index order
+            const ParticleSet& ps = n.particles();
+            Real s = 0;
+            if (g) g->setZero();
+            for (std::size_t j = 0; j < ps.size(); ++j) {
+                Primitive prim{PointSkeleton{ps.position(j)}, ps.radiusOf(j), ps.strengthOf(j),
+                               ps.input.kernel};
+                Vec3 gj;
+                s += primitiveField(prim, p, m_params.threshold(), g ? &gj : nullptr);
+                if (g) *g += gj;
+            }
+            return s;
+        }
         case NodeType::Implicit: {
             if (!g) return m_params.iso - n.shape().value(p);
             Vec3 gf;

@@ -12,6 +12,7 @@
 #include <blobtree/fields/kernels.h>
 #include <blobtree/fields/math.h>
 #include <blobtree/fields/skeletons.h>
+#include <blobtree/tree/particles.h>
 
 #include <memory>
 #include <stdexcept>
@@ -21,10 +22,19 @@
 
 namespace blobtree {
 
-enum class NodeType : std::uint8_t { Primitive, Implicit, Sum, Max, Min, Difference, Transform };
+enum class NodeType : std::uint8_t {
+    Primitive,
+    Implicit,
+    Particles,
+    Sum,
+    Max,
+    Min,
+    Difference,
+    Transform
+};
 
 /// Scene name of an operator or leaf kind ("sum", "max", "min", "difference", "transform";
-/// leaves: "primitive", "implicit").
+/// leaves: "primitive", "implicit", "particles").
 const char* nodeTypeName(NodeType t);
 
 /// A skeletal primitive: field strength * K(d(p) / radius).
@@ -47,7 +57,9 @@ class Tree;
 
 struct Node {
     NodeType type = NodeType::Sum;
-    std::variant<std::monostate, Primitive, ImplicitShape, TransformData> data;
+    std::variant<std::monostate, Primitive, ImplicitShape, TransformData,
+                 std::shared_ptr<const ParticleSet>>
+        data;
     std::vector<Tree> children;
     std::string name;  ///< optional label (the definition name of a shared subtree)
 
@@ -60,6 +72,9 @@ struct Node {
     const Primitive& primitive() const { return std::get<Primitive>(data); }
     const ImplicitShape& shape() const { return std::get<ImplicitShape>(data); }
     const TransformData& transform() const { return std::get<TransformData>(data); }
+    const ParticleSet& particles() const {
+        return *std::get<std::shared_ptr<const ParticleSet>>(data);
+    }
 };
 
 /// Immutable value handle to a node. Copying a Tree shares the node.
@@ -110,6 +125,19 @@ Tree primitive(const Primitive& p);
 /// An implicit shape leaf (field iso - F). Throws InvalidArgument for invalid parameters.
 Tree implicit(const ImplicitShape& shape);
 
+/// A particle set leaf (particles.h) over the shared arrays of @p input. Throws
+/// InvalidArgument naming the array and index of the first bad entry ("positions[12]",
+/// "radius[3]", "strength[7]": not finite, a radius <= 0, a strength of 0), for arrays of the
+/// wrong size, an invalid kernel, and for blinn and inverse_square sets with per-particle
+/// strengths or weights (their cut-off depends on the strength: give such sets one strength).
+/// SPH weights need a compact kernel. The weights are computed here, in parallel.
+Tree particles(ParticleInput input);
+/// The same over copies of @p positions, every particle with support radius @p radius and
+/// strength @p strength.
+Tree particles(std::vector<Vec3> positions, Real radius, Real strength = 1,
+               const KernelSpec& kernel = KernelSpec::wyvill(),
+               ParticleWeights weights = ParticleWeights::None);
+
 // Operators. sum/max/min need at least one child; difference is min(f_a, 2 iso - f_b).
 Tree sum(std::vector<Tree> children);
 Tree max(std::vector<Tree> children);
@@ -145,6 +173,7 @@ struct TreeInfo {
     std::uint64_t expandedNodes = 0;  ///< nodes of the fully expanded tree
     std::uint64_t sharedNodes = 0;    ///< distinct nodes with more than one parent
     std::uint64_t depth = 0;          ///< longest root-to-leaf path (a single leaf has depth 1)
+    std::uint64_t particles = 0;      ///< particles in the expanded tree's particle sets
 };
 TreeInfo describe(const Tree& tree);
 
