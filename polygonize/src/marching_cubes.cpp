@@ -311,24 +311,11 @@ class BlockMesher {
             AABB cells(m_xf.worldFromIndex(base),
                        m_xf.worldFromIndex(Coord(base + Coord::Constant(kBlockDim))));
             b.program = specialize(m_program, cells);
-            // In 4^3 sub-blocks of 64 points (one evaluator chunk each, so that the
-            // primitives whose support misses a sub-block are skipped for it)
-            Vec3 points[kBlockVoxels];
-            int order[kBlockVoxels];
-            double values[kBlockVoxels];
-            int k = 0;
-            for (int sub = 0; sub < 8; ++sub)
-                for (int x = 4 * (sub & 1); x < 4 * (sub & 1) + 4; ++x)
-                    for (int y = 2 * (sub & 2); y < 2 * (sub & 2) + 4; ++y)
-                        for (int z = sub & 4; z < (sub & 4) + 4; ++z) {
-                            order[k] = SampledGrid::offset(x, y, z);
-                            points[k++] = m_xf.worldFromIndex(Coord(base + Coord(x, y, z)));
-                        }
             Evaluator& e = blockEvaluator(b);
             const std::size_t before = e.evaluations();
-            e.values(points, kBlockVoxels, values);
+            const std::int32_t at[3] = {base.x(), base.y(), base.z()};
+            e.latticeValues(m_xf.origin, m_xf.voxelSize, at, kBlockDim, b.values.data());
             b.evaluations += e.evaluations() - before;
-            for (int i = 0; i < kBlockVoxels; ++i) b.values[std::size_t(order[i])] = values[i];
             for (int r = 0; r < kBlockDim * kBlockDim; ++r) {
                 unsigned bits = 0;
                 for (int z = 0; z < kBlockDim; ++z)

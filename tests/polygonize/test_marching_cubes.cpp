@@ -11,6 +11,7 @@
 //   but miss the mesh; hits agree within the sagitta (< h).
 
 #include "scenes.h"
+#include "support/random.h"
 
 #include <blobtree/polygonize/marching_cubes.h>
 #include <blobtree/polygonize/verify.h>
@@ -337,4 +338,53 @@ TEST_CASE("marching cubes: random trees give closed 2-manifold meshes", "[mc][ra
     WARN("random trees: " << closed << " closed meshes, " << ambiguous << " ambiguous faces, "
                           << centres << " centre vertices");
     CHECK(ambiguous > 0);
+}
+
+TEST_CASE("marching cubes: particle sets give closed meshes on their surface", "[mc][particles]") {
+    // An SPH-like block (a jittered lattice of spacing 2r below a wave, support 4r, volume
+    // weights, iso 0.6, cells of 1.5r), alone, under a transform, and mixed with other leaves
+    const Real r = 0.05;
+    Rng rng(31);
+    std::vector<Vec3> pos;
+    for (int i = 0; i < 20; ++i)
+        for (int j = 0; j < 16; ++j)
+            for (int k = 0; k < 14; ++k) {
+                Vec3 p(2 * r * i, 2 * r * j, 2 * r * k);
+                if (p.z() > 0.9 + 0.3 * std::sin(3 * p.x()) * std::cos(4 * p.y())) continue;
+                pos.push_back(p + drawVec([&](int) { return uniform(rng, -0.25, 0.25) * r; }));
+            }
+    Tree fluid = particles(pos, 4 * r, 1, KernelSpec::poly(3), ParticleWeights::Sph);
+    Tree scenes[] = {
+        fluid,
+        fluid.rotated(Vec3(1, 1, 0), 30).scaled(Vec3(1, 1.3, 0.8)),
+        difference(sum({fluid, point(Vec3(1, 0.8, 1.2), 0.5)}),
+                   implicit(ImplicitShape::sphere(Vec3(0.4, 0.4, 0.3), 0.3)))};
+    for (int s = 0; s < 3; ++s) {
+        INFO("scene " << s);
+        FieldParams fp;
+        fp.iso = 0.6;
+        Program p = compile(scenes[s], fp);
+        MarchingCubesOptions o;
+        o.grid.voxelSize = 1.5 * r;
+        o.grid.threads = 1;
+        MarchingCubesStats st;
+        IndexedMesh mesh = marchingCubes(p, o, &st);
+        MeshTopology topo = analyzeMesh(mesh);
+        CHECK(mesh.triangles.size() > 1000);
+        CHECK(topo.closedManifold());
+        CHECK(st.orphanVertices == 0);
+        Evaluator e(p);
+        Real worst = 0;
+        for (const Vec3& v : mesh.points) {
+            Vec3 g;
+            Real f = e.valueAndGradient(v, g) - fp.iso;
+            worst = std::max(worst, std::fabs(f) / (g.norm() * o.grid.voxelSize));
+        }
+        CHECK(worst < 1e-7);
+        // The same mesh on two threads
+        o.grid.threads = 2;
+        IndexedMesh two = marchingCubes(p, o);
+        CHECK(two.points == mesh.points);
+        CHECK(two.triangles.size() == mesh.triangles.size());
+    }
 }

@@ -327,3 +327,45 @@ TEST_CASE("the particle builder refuses bad arrays naming the entry", "[particle
     k.kernel = KernelSpec::poly(40);
     refuses(k, "exponent");
 }
+
+TEST_CASE("lattice values equal point values", "[particles][program]") {
+    // Splatted (sums of point members and particle sets) or batched (anything else): the same
+    // field at the lattice points origin + h (base + (i, j, k)) up to the order of the sums.
+    bt::Rng rng(23);
+    Cloud c = randomCloud(rng, 4000, 0.8, true, true, true);
+    std::vector<Tree> kids;
+    for (int i = 0; i < 30; ++i)
+        kids.push_back(point(bt::drawVec([&](int) { return bt::uniform(rng, -1, 1); }),
+                             bt::uniform(rng, 0.1, 0.5), bt::uniform(rng, -1, 2) + 0.01,
+                             i % 2 ? KernelSpec::poly(2) : KernelSpec::metaball()));
+    Tree blobs = sum(kids);
+    Tree set = asParticles(c, 0.2, KernelSpec::wyvill());
+    const Tree scenes[] = {set, sum({set, blobs}), blobs,
+                           max({set, segment(Vec3(0, 0, 0), Vec3(1, 0, 0), 0.3)}),
+                           set.translated(Vec3(0.1, 0, 0)),
+                           difference(blobs, implicit(ImplicitShape::sphere(Vec3::Zero(), 0.5)))};
+    for (int s = 0; s < 6; ++s) {
+        Program prog = compile(scenes[s]);
+        Evaluator e(prog);
+        for (int b = 0; b < 12; ++b) {
+            const Real h = bt::uniform(rng, 0.01, 0.08);
+            const Vec3 origin = bt::drawVec([&](int) { return bt::uniform(rng, -0.1, 0.1); });
+            const std::int32_t base[3] = {bt::uniformInt(rng, -40, 20), bt::uniformInt(rng, -40, 20),
+                                          bt::uniformInt(rng, -40, 20)};
+            const int n = b % 3 == 0 ? 5 : 8;
+            std::vector<Real> out(std::size_t(n * n * n));
+            e.latticeValues(origin, h, base, n, out.data());
+            for (int i = 0; i < n; ++i)
+                for (int j = 0; j < n; ++j)
+                    for (int k = 0; k < n; ++k) {
+                        Vec3 p = origin + h * Vec3(Real(base[0] + i), Real(base[1] + j),
+                                                   Real(base[2] + k));
+                        Real v = e.value(p);
+                        Real got = out[std::size_t((i * n + j) * n + k)];
+                        INFO("scene " << s << " lattice " << b << " point " << i << " " << j
+                                      << " " << k);
+                        REQUIRE(std::fabs(got - v) <= 1e-12 * (1 + std::fabs(v) + 30));
+                    }
+        }
+    }
+}

@@ -130,8 +130,6 @@ Real evalParticles(const Tape& t, const ParticleGroup& g, const Vec3& p, Vec3* g
 Interval boundParticles(const Tape& t, const ParticleGroup& g, const AABB& box);
 /// Bound of |grad| of a particle set over a box (likewise).
 Real lipParticles(const Tape& t, const ParticleGroup& g, const AABB& box);
-/// Particles in the grid cells near frame box @p qbox, counted until they pass @p limit.
-std::size_t particleCandidates(const ParticleGroup& g, const AABB& qbox, std::size_t limit);
 
 // Batches (eval_batch.cpp).
 
@@ -140,6 +138,12 @@ void batchTape(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out, 
 /// The same with gradients, as evalTape computes them (same values and gradients).
 void batchTapeGradients(const ProgramData& d, const Vec3* pts, std::size_t n, Real* out,
                         Vec3* grads, EvalScratch& s);
+
+// Lattices (eval_lattice.cpp).
+
+/// The root tape at the n^3 points origin + h (base + (i, j, k)), out[(i n + j) n + k].
+void latticeTape(const ProgramData& d, const Vec3& origin, Real h, const std::int32_t base[3],
+                 int n, Real* out, EvalScratch& s);
 
 // Interval and Lipschitz bounds (eval_interval.cpp).
 

@@ -72,6 +72,13 @@ void Evaluator::valuesInBox(const AABB& box, const Vec3* points, std::size_t n, 
     detail::batchTape(sp.data(), points, n, out, *m_scratch);
 }
 
+void Evaluator::latticeValues(const Vec3& origin, Real h, const std::int32_t base[3], int n,
+                              Real* out) {
+    if (n <= 0) return;
+    m_evaluations += std::size_t(n) * std::size_t(n) * std::size_t(n);
+    detail::latticeTape(m_program.data(), origin, h, base, n, out, *m_scratch);
+}
+
 Interval Evaluator::bound(const AABB& box) {
     return detail::boundTape(m_program.data(), 0, box, *m_scratch, 0);
 }

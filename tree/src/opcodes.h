@@ -116,8 +116,8 @@ inline constexpr OpInfo kOps[] = {
      "range when more than 2^16 particles lie in the box's cells",
      "sum of |s_j| L(K) / R_j over the particles whose box overlaps the frame box (the whole "
      "set's sum beyond 2^16), times the frame's norm, times 1 + gamma(4)",
-     "a primitive group of the point members that reach the box, as for Prims (none: "
-     "constant 0); kept, shared, when more than 2^16 particles lie in the box's cells"},
+     "kept, shared (its grid visits only the cells near a point or box); constant 0 where "
+     "the set's support misses the box"},
     {Op::Add, "Add", Operand::Register, Operand::Register, true,
      "f = a + b, g = ga + gb",
      "a + b",

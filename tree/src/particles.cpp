@@ -2,6 +2,7 @@
 // its evaluation at points and over boxes.
 
 #include "eval_common.h"
+#include "point_kernels.h"
 
 #include <blobtree/detail/parallel.h>
 
@@ -91,7 +92,8 @@ std::vector<std::uint32_t> ParticleGrid::build(const std::vector<Vec3>& pos, Rea
 }
 
 std::shared_ptr<const ParticleGroup> makeParticleGroup(const ParticleSet& set, std::uint32_t frame,
-                                                       const FieldParams& params) {
+                                                       const FieldParams& params,
+                                                       std::vector<std::uint32_t>* orderOut) {
     auto g = std::make_shared<ParticleGroup>();
     g->frame = frame;
     const std::size_t n = set.size();
@@ -106,6 +108,7 @@ std::shared_ptr<const ParticleGroup> makeParticleGroup(const ParticleSet& set, s
     g->reach = nextUp(set.maxRadius * g->kernel.aCut * (1 + gamma(2)));
     if (!(g->kernel.aCut > 0) || n == 0) return g;  // identically zero
     std::vector<std::uint32_t> order = g->grid.build(*set.input.positions, g->reach);
+    if (orderOut) *orderOut = order;
     g->pos.resize(n);
     const bool perStrength = !set.uniformStrength(), perRadius = set.input.radii != nullptr;
     if (perStrength) g->strength.resize(n);
@@ -232,34 +235,71 @@ Real lipParticles(const Tape& t, const ParticleGroup& g, const AABB& box) {
     return acc * f * (1 + gamma(4));
 }
 
-PrimGroup particleSubset(const ParticleGroup& g, const AABB& qbox, std::size_t bvhAbove) {
-    PrimGroup out;
-    out.op = GroupOp::Sum;
-    out.frame = g.frame;
-    out.kernels.push_back(g.kernel);
-    forParticlesNear(g, qbox, [&](std::size_t j) {
-        bool reaches;
-        particleRange(g, j, qbox, reaches);
-        if (!reaches) return;
-        Real r = g.R(j), h = g.halfWidth(j);
-        out.skel.push_back(SkeletonType::Point);
-        out.kernel.push_back(0);
-        out.strength.push_back(g.s(j));
-        out.radius.push_back(r);
-        out.invR2.push_back(1 / (r * r));
-        out.uCut.push_back(g.uCut);
-        out.boxes.emplace_back(g.pos[j] - Vec3::Constant(h), g.pos[j] + Vec3::Constant(h));
-        out.support.extend(out.boxes.back());
-        out.addSkeleton(PointSkeleton{g.pos[j]});
+
+namespace {
+
+/// rho_j = sum_k K(|x_j - x_k|^2 / R_k^2) (unit strengths) for every particle of @p g, in g's
+/// order: cell by cell, each particle against the contiguous slot ranges of the 3 x 3 rows of
+/// neighbour cells (the cells are at least the largest support wide), in parallel over cells.
+std::vector<Real> densities(const ParticleGroup& g) {
+    const std::size_t n = g.size(), cells = g.grid.keys.size();
+    std::vector<Real> rho(n, 0);
+    const ParticleGrid& G = g.grid;
+    const bool perR = !g.radius.empty();
+    const Real uCut = g.uCut, invR2u = g.uniformInvR2;
+    withPointKernel(g.kernel, [&](auto K) {
+        parallelFor<std::size_t>(
+            0, (cells + 63) / 64,
+            [&](std::size_t blk) {
+                std::size_t ce = std::min(cells, (blk + 1) * 64);
+                std::uint32_t rb[9], re[9];
+                for (std::size_t c = blk * 64; c < ce; ++c) {
+                    std::uint64_t key = G.keys[c];
+                    std::int64_t ix = std::int64_t(key % std::uint64_t(G.dims[0]));
+                    std::uint64_t rest = key / std::uint64_t(G.dims[0]);
+                    std::int64_t iy = std::int64_t(rest % std::uint64_t(G.dims[1]));
+                    std::int64_t iz = std::int64_t(rest / std::uint64_t(G.dims[1]));
+                    int rows = 0;
+                    for (std::int64_t z = iz - 1; z <= iz + 1; ++z)
+                        for (std::int64_t y = iy - 1; y <= iy + 1; ++y) {
+                            if (z < 0 || y < 0 || z >= G.dims[2] || y >= G.dims[1]) continue;
+                            std::uint64_t k0 = G.key(std::max<std::int64_t>(ix - 1, 0), y, z);
+                            std::uint64_t k1 = G.key(std::min<std::int64_t>(ix + 1, G.dims[0] - 1), y, z);
+                            auto it = std::lower_bound(G.keys.begin(), G.keys.end(), k0);
+                            auto jt = it;
+                            while (jt != G.keys.end() && *jt <= k1) ++jt;
+                            if (jt == it) continue;
+                            rb[rows] = G.start[std::size_t(it - G.keys.begin())];
+                            re[rows++] = G.start[std::size_t(jt - G.keys.begin())];
+                        }
+                    for (std::uint32_t j = G.start[c]; j < G.start[c + 1]; ++j) {
+                        const Vec3 xj = g.pos[j];
+                        Real acc = 0;
+                        for (int r = 0; r < rows; ++r)
+                            for (std::uint32_t k = rb[r]; k < re[r]; ++k) {
+                                Real dx = xj.x() - g.pos[k].x(), dy = xj.y() - g.pos[k].y(),
+                                     dz = xj.z() - g.pos[k].z();
+                                Real invR2 = perR ? 1 / (g.radius[k] * g.radius[k]) : invR2u;
+                                Real u = (dx * dx + dy * dy + dz * dz) * invR2;
+                                acc += u < uCut ? K(std::min(u, uCut)) : Real(0);
+                            }
+                        rho[j] = acc;
+                    }
+                }
+            },
+            std::size_t(1));
     });
-    out.totalMembers = std::uint32_t(std::min<std::size_t>(g.size(), 0xffffffffu));
-    out.includeZero = false;  // a sum: members out of reach add 0
-    finishGroup(out, 4, bvhAbove);
-    return out;
+    return rho;
 }
 
-std::size_t particleCandidates(const ParticleGroup& g, const AABB& qbox, std::size_t limit) {
-    return candidates(g, qbox, limit);
+}  // namespace
+
+std::vector<Real> sphDensities(const ParticleSet& unit) {
+    std::vector<std::uint32_t> order;
+    std::shared_ptr<const ParticleGroup> g = makeParticleGroup(unit, 0, FieldParams{}, &order);
+    std::vector<Real> sorted = densities(*g), rho(sorted.size());
+    for (std::size_t i = 0; i < sorted.size(); ++i) rho[order[i]] = sorted[i];
+    return rho;
 }
 
 }  // namespace detail
@@ -324,18 +364,29 @@ Tree particles(ParticleInput in) {
             0, blocks,
             [&](std::size_t b) {
                 std::size_t e = std::min(n, (b + 1) * 8192);
+                // Comparisons only of finite values (a NaN in an ordered comparison raises
+                // FE_INVALID)
                 for (std::size_t j = b * 8192; j < e; ++j) {
-                    if (bp[b] == n && !allFinite(pos[j])) bp[b] = j;
-                    boxes[b].extend(pos[j]);
+                    if (!allFinite(pos[j])) {
+                        if (bp[b] == n) bp[b] = j;
+                    } else {
+                        boxes[b].extend(pos[j]);
+                    }
                     if (in.radii) {
                         Real r = (*in.radii)[j];
-                        if (br[b] == n && !(std::isfinite(r) && r > 0)) br[b] = j;
-                        maxR[b] = std::max(maxR[b], r);
+                        if (!(std::isfinite(r) && r > 0)) {
+                            if (br[b] == n) br[b] = j;
+                        } else {
+                            maxR[b] = std::max(maxR[b], r);
+                        }
                     }
                     if (in.strengths) {
                         Real s = (*in.strengths)[j];
-                        if (bs[b] == n && !(std::isfinite(s) && s != 0)) bs[b] = j;
-                        if (s < 0) neg[b] = 1;
+                        if (!std::isfinite(s) || s == 0) {
+                            if (bs[b] == n) bs[b] = j;
+                        } else if (s < 0) {
+                            neg[b] = 1;
+                        }
                     }
                 }
             },
@@ -373,24 +424,13 @@ Tree particles(ParticleInput in) {
         unit.input.weights = ParticleWeights::None;
         unit.centres = set->centres;
         unit.maxRadius = set->maxRadius;
-        FieldParams params;
-        std::shared_ptr<const detail::ParticleGroup> g = detail::makeParticleGroup(unit, 0, params);
-        detail::Tape identity;
-        identity.frames.push_back(detail::Frame{Affine::identity(), Mat3::Identity(), 1});
+        std::vector<Real> rho = detail::sphDensities(unit);
         auto w = std::make_shared<std::vector<Real>>(n);
-        detail::parallelFor<std::size_t>(
-            0, (n + 1023) / 1024,
-            [&](std::size_t b) {
-                std::size_t e = std::min(n, (b + 1) * 1024);
-                for (std::size_t j = b * 1024; j < e; ++j) {
-                    Real rho = detail::evalParticles(identity, *g, pos[j], nullptr);
-                    Real s = set->input.strengths ? (*set->input.strengths)[j]
-                                                  : set->input.strength;
-                    // rho >= K(0) = 1 > 0: particle j itself is at distance 0
-                    (*w)[j] = s / rho;
-                }
-            },
-            std::size_t(1));
+        for (std::size_t j = 0; j < n; ++j) {
+            Real s = set->input.strengths ? (*set->input.strengths)[j] : set->input.strength;
+            // rho >= K(0) = 1 > 0: particle j itself is at distance 0
+            (*w)[j] = s / rho[j];
+        }
         set->weighted = std::move(w);
     }
     auto node = std::make_shared<Node>();

@@ -229,12 +229,13 @@ struct ProgramData {
 };
 
 /// Compiles particle set @p set in frame @p frame (particle_group.cpp).
+/// With @p order, also the grid's order (sorted slot -> particle index).
 std::shared_ptr<const ParticleGroup> makeParticleGroup(const ParticleSet& set, std::uint32_t frame,
-                                                       const FieldParams& params);
-/// The point members of @p g whose support reaches frame box @p qbox (distance range below the
-/// cut), as a primitive group of point skeletons with the fields a group of point nodes would
-/// have; @p bvhAbove as for PrimGroup::subset.
-PrimGroup particleSubset(const ParticleGroup& g, const AABB& qbox, std::size_t bvhAbove);
+                                                       const FieldParams& params,
+                                                       std::vector<std::uint32_t>* order = nullptr);
+/// rho_j = sum_k K(|x_j - x_k| / R_k) for the particles of @p unit (strengths ignored), in
+/// its order (the SPH weights' densities).
+std::vector<Real> sphDensities(const ParticleSet& unit);
 
 /// Builds the runs and, for groups of more than @p bvhAbove members, the BVH of a group whose
 /// members are filled in.

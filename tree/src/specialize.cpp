@@ -73,8 +73,16 @@ struct Val {
 };
 
 Tape specializeTape(const ProgramData& d, const Tape& t, const AABB& box, EvalScratch& s) {
+    // The clauses' ranges over the box decide max, min and difference branches; a tape
+    // without them needs none.
     std::vector<Interval> iv;
-    boundTape(d, 0, box, s, 0, &iv);
+    bool branches = false;
+    for (const Clause& c : t.clauses)
+        branches = branches || c.op == Op::Max || c.op == Op::Min || c.op == Op::Diff;
+    if (branches)
+        boundTape(d, 0, box, s, 0, &iv);
+    else
+        iv.assign(t.clauses.size(), Interval::entire());
     Tape nt;
     nt.frames = t.frames;
     nt.implicits = t.implicits;
@@ -159,20 +167,14 @@ Tape specializeTape(const ProgramData& d, const Tape& t, const AABB& box, EvalSc
             case Op::Call: result = reg(emit(Op::Call, c.a, 0)); break;
             case Op::Implicit: result = reg(emit(Op::Implicit, c.a, 0)); break;
             case Op::Particles: {
+                // Kept, shared: its grid already visits only the cells near a point or box
                 const std::shared_ptr<const ParticleGroup>& g = t.particles[c.a];
                 AABB qbox = g->frame == 0 ? box : box.transformed(t.frames[g->frame].localFromTape);
-                constexpr std::size_t kLimit = std::size_t(1) << 16;
-                if (particleCandidates(*g, qbox, kLimit) > kLimit) {
-                    nt.particles.push_back(g);
-                    result = reg(emit(Op::Particles, std::uint32_t(nt.particles.size() - 1), 0));
-                    break;
-                }
-                PrimGroup sub = particleSubset(*g, qbox, 2048);
-                if (sub.size() == 0) {
+                if (g->size() == 0 || !g->support.overlaps(qbox)) {
                     result = constant(0);
                 } else {
-                    nt.prims.push_back(std::move(sub));
-                    result = reg(emit(Op::Prims, std::uint32_t(nt.prims.size() - 1), 0));
+                    nt.particles.push_back(g);
+                    result = reg(emit(Op::Particles, std::uint32_t(nt.particles.size() - 1), 0));
                 }
                 break;
             }

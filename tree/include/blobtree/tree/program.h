@@ -117,6 +117,14 @@ public:
     /// fastest path for grid samples).
     void valuesInBox(const AABB& box, const Vec3* points, std::size_t n, Real* values);
 
+    /// Values at the n^3 lattice points p(i, j, k) = origin + h (base + (i, j, k)), each
+    /// coordinate origin_a + h * (base_a + i_a) as polygonize's GridTransform computes it, into
+    /// out[(i n + j) n + k]. A root that sums point members (point primitives, particle sets,
+    /// constants) is splatted member by member onto the lattice points within each support
+    /// (values equal to value()'s up to the order of the sums); other programs are evaluated
+    /// in batches of 4^3 points (the same values as values() gives).
+    void latticeValues(const Vec3& origin, Real h, const std::int32_t base[3], int n, Real* out);
+
     /// Outward-rounded bound of f over @p box.
     Interval bound(const AABB& box);
     /// Upper bound of |grad f| over @p box (+inf if unknown).
