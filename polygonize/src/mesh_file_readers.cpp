@@ -2,6 +2,8 @@
 // every count checked against the bytes left before anything is allocated for it, every
 // number parsed by std::from_chars and refused unless finite.
 
+#include <blobtree/io/ply_format.h>
+#include <blobtree/io/text_cursor.h>
 #include <blobtree/polygonize/atomic_file.h>
 #include <blobtree/polygonize/errors.h>
 #include <blobtree/polygonize/mesh_files.h>
@@ -18,153 +20,9 @@ namespace blobtree {
 
 namespace {
 
-constexpr bool kLittleEndian = __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
-
 [[noreturn]] void fail(const std::string& name, const std::string& reason) {
-    throw IoError(name, name + ": " + reason, reason);
+    throwFileError(name, reason);
 }
-
-bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
-bool isSpace(char c) { return isBlank(c) || c == '\n'; }
-
-bool equalsIgnoringCase(std::string_view a, std::string_view b) {
-    if (a.size() != b.size()) return false;
-    for (std::size_t i = 0; i < a.size(); ++i) {
-        if (std::tolower(static_cast<unsigned char>(a[i])) !=
-            std::tolower(static_cast<unsigned char>(b[i]))) {
-            return false;
-        }
-    }
-    return true;
-}
-
-/// A cursor over text that counts lines. Tokens are runs of characters other than white
-/// space; numbers are std::from_chars' (after an optional '+') and must end at white space,
-/// the end of the data or, where the caller allows it, a '/'.
-class TextCursor {
-  public:
-    TextCursor(std::string_view data, const std::string& name, std::size_t pos = 0,
-               std::size_t line = 1)
-        : m_data(data), m_name(name), m_pos(pos), m_line(line) {}
-
-    std::size_t position() const { return m_pos; }
-    std::size_t line() const { return m_line; }
-    std::size_t remaining() const { return m_data.size() - m_pos; }
-    bool atEnd() const { return m_pos >= m_data.size(); }
-    char peek() const { return atEnd() ? '\0' : m_data[m_pos]; }
-    void skip() { ++m_pos; }
-    /// '#' starts a comment that runs to the end of its line.
-    void setComments(bool on) { m_comments = on; }
-
-    /// Skips spaces and tabs (not line ends).
-    void skipBlanks() {
-        while (m_pos < m_data.size() && isBlank(m_data[m_pos])) ++m_pos;
-    }
-    /// Skips white space, line ends (counted) and comments.
-    void skipSpace() {
-        while (m_pos < m_data.size()) {
-            char c = m_data[m_pos];
-            if (c == '\n') {
-                ++m_line;
-            } else if (m_comments && c == '#') {
-                while (m_pos < m_data.size() && m_data[m_pos] != '\n') ++m_pos;
-                continue;
-            } else if (!isBlank(c)) {
-                return;
-            }
-            ++m_pos;
-        }
-    }
-    /// The current line has no more tokens.
-    bool atLineEnd() {
-        skipBlanks();
-        return atEnd() || m_data[m_pos] == '\n' || (m_comments && m_data[m_pos] == '#');
-    }
-    /// Moves past the end of the current line.
-    void nextLine() {
-        while (m_pos < m_data.size() && m_data[m_pos] != '\n') ++m_pos;
-        if (m_pos < m_data.size()) {
-            ++m_pos;
-            ++m_line;
-        }
-    }
-    /// The token at the cursor on the current line (empty at its end).
-    std::string_view wordOnLine() {
-        if (atLineEnd()) return {};
-        std::size_t start = m_pos;
-        while (m_pos < m_data.size() && !isSpace(m_data[m_pos])) ++m_pos;
-        return m_data.substr(start, m_pos - start);
-    }
-    /// The next token, across lines (empty at the end).
-    std::string_view word() {
-        skipSpace();
-        return wordOnLine();
-    }
-
-    /// A finite number, on the current line (@p sameLine) or anywhere after the cursor,
-    /// rounded once to @p T.
-    template <typename T = double>
-    double real(const char* what, bool sameLine = true) {
-        start(what, sameLine);
-        const char* first = m_data.data() + m_pos;
-        const char* last = m_data.data() + m_data.size();
-        if (*first == '+') ++first;
-        T v = 0;
-        std::from_chars_result r = std::from_chars(first, last, v);
-        if (r.ec != std::errc() || !std::isfinite(v) || (r.ptr != last && !isSpace(*r.ptr)))
-            error(std::string(what) + " '" + token() + "' is not a finite number");
-        m_pos = std::size_t(r.ptr - m_data.data());
-        return v;
-    }
-    /// An integer, on the current line (@p sameLine) or anywhere after the cursor; a '/' may
-    /// follow it if @p slash.
-    long long integer(const char* what, bool sameLine = true, bool slash = false) {
-        start(what, sameLine);
-        const char* first = m_data.data() + m_pos;
-        const char* last = m_data.data() + m_data.size();
-        if (*first == '+') ++first;
-        long long v = 0;
-        std::from_chars_result r = std::from_chars(first, last, v);
-        if (r.ec != std::errc() || (r.ptr != last && !isSpace(*r.ptr) && !(slash && *r.ptr == '/')))
-            error(std::string(what) + " '" + token() + "' is not an integer");
-        m_pos = std::size_t(r.ptr - m_data.data());
-        return v;
-    }
-    /// A count in [0, @p limit] (@p limit: how many items the bytes left can hold at most).
-    std::uint64_t count(const char* what, std::uint64_t limit, bool sameLine = true) {
-        long long v = integer(what, sameLine);
-        if (v < 0) error(std::string(what) + " " + std::to_string(v) + " is negative");
-        if (std::uint64_t(v) > limit)
-            error(std::string(what) + " " + std::to_string(v) + " is more than the file holds");
-        return std::uint64_t(v);
-    }
-
-    [[noreturn]] void error(const std::string& reason) const {
-        fail(m_name, "line " + std::to_string(m_line) + ": " + reason);
-    }
-
-  private:
-    void start(const char* what, bool sameLine) {
-        if (sameLine) {
-            if (atLineEnd()) error(std::string("expected ") + what);
-        } else {
-            skipSpace();
-            if (atEnd()) error(std::string("expected ") + what + ", found the end of the file");
-        }
-    }
-    /// The token at the cursor, at most 40 characters, for messages.
-    std::string token() const {
-        std::size_t end = m_pos;
-        while (end < m_data.size() && !isSpace(m_data[end]) && end - m_pos < 40) ++end;
-        return std::string(m_data.substr(m_pos, end - m_pos));
-    }
-
-    std::string_view m_data;
-    const std::string& m_name;
-    std::size_t m_pos;
-    std::size_t m_line;
-    bool m_comments = false;
-};
 
 /// Appends the fan (c[0], c[i], c[i + 1]) of a polygon of @p count >= 3 corners.
 void addFan(const std::vector<std::uint32_t>& corners, std::vector<MeshTriangle>& out) {
@@ -173,58 +31,6 @@ void addFan(const std::vector<std::uint32_t>& corners, std::vector<MeshTriangle>
 }
 
 // ----- PLY
-
-enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
-
-bool plyType(std::string_view name, PlyType& type) {
-    static const std::pair<const char*, PlyType> kNames[] = {
-        {"char", PlyType::Int8},      {"int8", PlyType::Int8},       {"uchar", PlyType::UInt8},
-        {"uint8", PlyType::UInt8},    {"short", PlyType::Int16},     {"int16", PlyType::Int16},
-        {"ushort", PlyType::UInt16},  {"uint16", PlyType::UInt16},   {"int", PlyType::Int32},
-        {"int32", PlyType::Int32},    {"uint", PlyType::UInt32},     {"uint32", PlyType::UInt32},
-        {"float", PlyType::Float32},  {"float32", PlyType::Float32}, {"double", PlyType::Float64},
-        {"float64", PlyType::Float64}};
-    for (const auto& entry : kNames) {
-        if (name == entry.first) {
-            type = entry.second;
-            return true;
-        }
-    }
-    return false;
-}
-
-std::size_t plySize(PlyType t) {
-    switch (t) {
-        case PlyType::Int8:
-        case PlyType::UInt8:
-            return 1;
-        case PlyType::Int16:
-        case PlyType::UInt16:
-            return 2;
-        case PlyType::Int32:
-        case PlyType::UInt32:
-        case PlyType::Float32:
-            return 4;
-        case PlyType::Float64:
-            return 8;
-    }
-    return 1;
-}
-
-bool plyIsFloat(PlyType t) { return t == PlyType::Float32 || t == PlyType::Float64; }
-
-struct PlyProperty {
-    std::string name;
-    bool list = false;
-    PlyType countType = PlyType::UInt8;
-    PlyType type = PlyType::Float32;
-};
-
-struct PlyElement {
-    std::string name;
-    std::uint64_t count = 0;
-    std::vector<PlyProperty> properties;
-};
 
 /// The values of an ASCII PLY body: one token each, integers for the integer types.
 class PlyAsciiSource {
@@ -255,29 +61,9 @@ class PlyBinarySource {
     double value(PlyType type, const std::string& element) {
         std::size_t size = plySize(type);
         if (size > m_data.size() - m_pos) error("the file ends inside element " + element);
-        unsigned char b[8];
-        std::memcpy(b, m_data.data() + m_pos, size);
-        if (m_swap) std::reverse(b, b + size);
+        double v = plyDecode(m_data.data() + m_pos, type, m_swap);
         m_pos += size;
-        switch (type) {
-            case PlyType::Int8:
-                return double(static_cast<std::int8_t>(b[0]));
-            case PlyType::UInt8:
-                return double(b[0]);
-            case PlyType::Int16:
-                return double(load<std::int16_t>(b));
-            case PlyType::UInt16:
-                return double(load<std::uint16_t>(b));
-            case PlyType::Int32:
-                return double(load<std::int32_t>(b));
-            case PlyType::UInt32:
-                return double(load<std::uint32_t>(b));
-            case PlyType::Float32:
-                return double(load<float>(b));
-            case PlyType::Float64:
-                return load<double>(b);
-        }
-        return 0;
+        return v;
     }
     static constexpr std::size_t kMinValueBytes = 1;
     std::size_t remaining() const { return m_data.size() - m_pos; }
@@ -287,85 +73,11 @@ class PlyBinarySource {
     }
 
   private:
-    template <typename T>
-    static T load(const unsigned char* b) {
-        T v;
-        std::memcpy(&v, b, sizeof v);
-        return v;
-    }
-
     std::string_view m_data;
     std::size_t m_pos;
     bool m_swap;
     const std::string& m_name;
 };
-
-enum class PlyEncoding { Ascii, BinaryLittle, BinaryBig };
-
-struct PlyHeader {
-    PlyEncoding encoding = PlyEncoding::Ascii;
-    std::vector<PlyElement> elements;
-};
-
-/// Parses the header at the start of @p text and leaves the cursor at the body.
-PlyHeader readPlyHeader(TextCursor& text, const std::string& name) {
-    PlyHeader header;
-    if (text.wordOnLine() != "ply" || !text.atLineEnd())
-        fail(name, "line 1: not a PLY file (no 'ply' line)");
-    text.nextLine();
-    bool format = false;
-    auto bad = [&](const std::string& reason) { text.error("PLY header: " + reason); };
-    while (true) {
-        if (text.atEnd()) bad("no end_header line");
-        std::string_view key = text.wordOnLine();
-        if (key == "end_header") {
-            text.nextLine();
-            break;
-        }
-        if (key == "format") {
-            std::string_view enc = text.wordOnLine();
-            if (enc == "ascii") {
-                header.encoding = PlyEncoding::Ascii;
-            } else if (enc == "binary_little_endian") {
-                header.encoding = PlyEncoding::BinaryLittle;
-            } else if (enc == "binary_big_endian") {
-                header.encoding = PlyEncoding::BinaryBig;
-            } else {
-                bad("unknown format '" + std::string(enc) + "'");
-            }
-            if (text.wordOnLine() != "1.0") bad("unknown format version");
-            format = true;
-        } else if (key == "element") {
-            PlyElement e;
-            e.name = std::string(text.wordOnLine());
-            if (e.name.empty()) bad("element without a name");
-            long long count = text.integer("an element count");
-            if (count < 0) bad("negative element count");
-            e.count = std::uint64_t(count);
-            header.elements.push_back(std::move(e));
-        } else if (key == "property") {
-            if (header.elements.empty()) bad("property before any element");
-            PlyProperty p;
-            std::string_view type = text.wordOnLine();
-            if (type == "list") {
-                p.list = true;
-                std::string_view countType = text.wordOnLine();
-                if (!plyType(countType, p.countType) || plyIsFloat(p.countType))
-                    bad("bad list count type '" + std::string(countType) + "'");
-                type = text.wordOnLine();
-            }
-            if (!plyType(type, p.type)) bad("unknown property type '" + std::string(type) + "'");
-            p.name = std::string(text.wordOnLine());
-            if (p.name.empty()) bad("property without a name");
-            header.elements.back().properties.push_back(std::move(p));
-        } else if (key != "comment" && key != "obj_info" && !key.empty()) {
-            bad("unknown keyword '" + std::string(key) + "'");
-        }
-        text.nextLine();
-    }
-    if (!format) bad("no format line");
-    return header;
-}
 
 /// The shortest text of @p v.
 std::string numberText(double v) {
