@@ -1,1 +1,1 @@
-blobtree_add_test(io SOURCES test_file.cpp DEPS blobtree::io)
+blobtree_add_test(io SOURCES test_file.cpp test_particle_files.cpp DEPS blobtree::io)

@@ -1,0 +1,48 @@
+#pragma once
+// What the particle file sources (particle_files*.cpp) share: the readers and writers of each
+// format, the writers' checks and number texts, and big- or little-endian binary values.
+
+#include <blobtree/io/particle_files.h>
+#include <blobtree/io/text_cursor.h>
+
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+#include <string>
+#include <string_view>
+
+namespace blobtree::particle_files {
+
+ParticleArrays readVtk(std::string_view data, const std::string& name);
+ParticleArrays readPly(std::string_view data, const std::string& name);
+ParticleArrays readPdb(std::string_view data, const std::string& name);
+ParticleArrays readCif(std::string_view data, const std::string& name);
+
+std::string writeVtk(const ParticleArrays& p, const ParticleEncoding& e);
+std::string writePly(const ParticleArrays& p, const ParticleEncoding& e);
+
+/// "NAME: byte B: REASON".
+[[noreturn]] void byteError(const std::string& name, std::size_t byte, const std::string& reason);
+
+/// Appends the shortest text that reads back as @p v (as a double with @p doubles, else as the
+/// float nearest @p v).
+void appendNumber(std::string& out, double v, bool doubles);
+
+/// Appends @p v as a float or double of the given byte order.
+void appendBinary(std::string& out, double v, bool doubles, bool bigEndian);
+
+/// Appends the 4 bytes of @p v in the given byte order.
+void appendInt32(std::string& out, std::int32_t v, bool bigEndian);
+
+/// The value of type T stored at @p p in the given byte order.
+template <typename T>
+T loadBinary(const char* p, bool bigEndian) {
+    unsigned char b[sizeof(T)];
+    std::memcpy(b, p, sizeof b);
+    if (bigEndian == kLittleEndian) std::reverse(b, b + sizeof b);
+    T v;
+    std::memcpy(&v, b, sizeof v);
+    return v;
+}
+
+}  // namespace blobtree::particle_files
