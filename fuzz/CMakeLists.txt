@@ -53,6 +53,7 @@ function(blobtree_add_fuzz_target name)
 endfunction()
 
 blobtree_add_fuzz_target(scene DEPS blobtree::scene blobtree::raymarch blobtree::polygonize)
+blobtree_add_fuzz_target(particle_files DEPS blobtree::io)
 
 if(TARGET blobtree_openmesh)
     blobtree_add_fuzz_target(mesh_files DEPS blobtree::polygonize blobtree::openmesh)
