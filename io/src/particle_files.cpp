@@ -202,9 +202,9 @@ ParticleArrays readCsv(std::string_view data, const std::string& name) {
             columns = count;
             firstRow = line;
             // Rows take at least 6 bytes ("0,0,0\n"): reserve for the rows the rest can hold
-            const std::size_t lines =
-                std::size_t(std::count(data.begin() + std::ptrdiff_t(pos), data.end(), '\n')) + 2;
-            const std::size_t rows = std::min(lines, (data.size() - pos) / 6 + 2);
+            const std::string_view rest = data.substr(std::min(pos, data.size()));
+            const std::size_t lines = std::size_t(std::count(rest.begin(), rest.end(), '\n')) + 2;
+            const std::size_t rows = std::min(lines, rest.size() / 6 + 2);
             p.positions.reserve(rows);
             for (std::size_t i = 3; i < columns; ++i)
                 (roles[i] == 3 ? p.radius : p.strength).reserve(rows);

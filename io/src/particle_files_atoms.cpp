@@ -319,9 +319,13 @@ ParticleArrays readCif(std::string_view data, const std::string& name) {
         static const char* kColumns[] = {"Cartn_x", "Cartn_y", "Cartn_z", "type_symbol",
                                          "pdbx_PDB_model_num"};
         int column[5] = {-1, -1, -1, -1, -1};
-        for (std::size_t i = 0; i < tags.size(); ++i)
+        constexpr std::string_view kCategory = "_atom_site.";
+        for (std::size_t i = 0; i < tags.size(); ++i) {
+            if (!startsWithIgnoringCase(tags[i], kCategory)) continue;
             for (int c = 0; c < 5; ++c)
-                if (equalsIgnoringCase(tags[i].substr(11), kColumns[c])) column[c] = int(i);
+                if (equalsIgnoringCase(tags[i].substr(kCategory.size()), kColumns[c]))
+                    column[c] = int(i);
+        }
         for (int c = 0; c < 4; ++c)
             if (column[c] < 0)
                 lineError(name, t.line,

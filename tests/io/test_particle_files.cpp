@@ -8,10 +8,13 @@
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -337,6 +340,10 @@ TEST_CASE("CSV with a header, comments and blank lines") {
     REQUIRE(q.strength.empty());
     REQUIRE(parseParticles("x,y,z\n", ParticleFormat::Csv, "h.csv").positions.empty());
     REQUIRE(parseParticles("", ParticleFormat::Csv, "e.csv").positions.empty());
+    // The last row without a line end
+    const ParticleArrays last = parseParticles("1,2,3\n4,5,6", ParticleFormat::Csv, "l.csv");
+    REQUIRE(last.positions.size() == 2);
+    REQUIRE(last.positions[1] == Vec3(4, 5, 6));
 }
 
 TEST_CASE("PDB atoms: elements from columns 77-78 or the atom name, first model only") {
@@ -514,5 +521,45 @@ TEST_CASE("malformed particle files: one line naming the file and the line or by
     for (const Case& c : cases) {
         INFO(particleFormatName(c.format) << ": " << c.bytes);
         CHECK(errorOf(c.bytes, c.format, "f") == c.message);
+    }
+}
+
+// Run by hand: test_io "[.bench]" (BLOBTREE_PARTICLE_BENCH_N particles, 10^7 by default).
+// Prints each reader's speed over a file of random particles; asserts only what it read.
+TEST_CASE("particle file read speed", "[.bench]") {
+    const char* env = std::getenv("BLOBTREE_PARTICLE_BENCH_N");
+    const std::size_t n = env ? std::size_t(std::strtoull(env, nullptr, 10)) : 10000000;
+    testing::Rng rng(7);
+    ParticleArrays p;
+    p.positions.reserve(n);
+    for (std::size_t i = 0; i < n; ++i)
+        p.positions.push_back(testing::drawVec([&](int) { return testing::uniform(rng, -1, 1); }));
+    struct Variant {
+        const char* label;
+        ParticleFormat format;
+        ParticleEncoding encoding;
+    };
+    const Variant variants[] = {
+        {"binary XYZ (float32)", ParticleFormat::Xyz, {}},
+        {"binary PLY (float, little-endian)", ParticleFormat::Ply, {true, false, false}},
+        {"binary PLY (double, big-endian)", ParticleFormat::Ply, {true, true, true}},
+        {"binary VTK (float, big-endian)", ParticleFormat::Vtk, {true, true, false}},
+        {"ASCII CSV (shortest float text)", ParticleFormat::Csv, {false, false, false}},
+        {"ASCII PLY (shortest float text)", ParticleFormat::Ply, {false, false, false}},
+    };
+    for (const Variant& v : variants) {
+        const std::string file = formatParticles(p, v.format, v.encoding);
+        const std::clock_t cpuStart = std::clock();
+        const auto start = std::chrono::steady_clock::now();
+        const ParticleArrays back = parseParticles(file, v.format, "bench");
+        const double seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const double cpu = double(std::clock() - cpuStart) / CLOCKS_PER_SEC;
+        REQUIRE(back.positions.size() == n);
+        std::printf(
+            "%-34s %zu particles, %6.1f MB: %6.3f s (CPU %6.3f s), %7.1f MB/s, %6.2f M "
+            "particles/s\n",
+            v.label, n, double(file.size()) * 1e-6, seconds, cpu,
+            double(file.size()) * 1e-6 / seconds, double(n) * 1e-6 / seconds);
     }
 }
