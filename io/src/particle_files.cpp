@@ -21,6 +21,12 @@ void byteError(const std::string& name, std::size_t byte, const std::string& rea
     throwFileError(name, "byte " + std::to_string(byte) + ": " + reason);
 }
 
+std::string excerpt(std::string_view s) {
+    std::string q = "'";
+    for (char c : s.substr(0, 40)) q += static_cast<unsigned char>(c) < 0x20 || c == 0x7f ? '?' : c;
+    return q + (s.size() > 40 ? "...'" : "'");
+}
+
 void appendNumber(std::string& out, double v, bool doubles) {
     char buf[40];
     std::to_chars_result r = doubles ? std::to_chars(buf, buf + sizeof buf, v)
@@ -125,11 +131,6 @@ bool csvNumber(std::string_view s, double& v) {
     return !s.empty() && r.ec == std::errc() && r.ptr == s.data() + s.size();
 }
 
-std::string quoted(std::string_view s) {
-    std::string q(s.substr(0, 40));
-    return "'" + q + (s.size() > 40 ? "...'" : "'");
-}
-
 /// The role of a CSV column (0, 1, 2: x, y, z; 3: radius; 4: strength) named @p field in a
 /// header, -1 for a name that is not one.
 int csvColumnRole(std::string_view field) {
@@ -183,7 +184,7 @@ ParticleArrays readCsv(std::string_view data, const std::string& name) {
             for (std::size_t i = 0; i < count; ++i) {
                 int role = csvColumnRole(fields[i]);
                 if (i < 3 ? role != int(i) : role < 3 || seen[role])
-                    error("header column " + std::to_string(i + 1) + " is " + quoted(fields[i]) +
+                    error("header column " + std::to_string(i + 1) + " is " + excerpt(fields[i]) +
                           (i < 3 ? std::string(", expected ") + "xyz"[i]
                                  : std::string(", expected radius (r) or strength (weight)")));
                 roles[i] = role;
@@ -214,10 +215,10 @@ ParticleArrays readCsv(std::string_view data, const std::string& name) {
         }
         for (std::size_t i = 0; i < count; ++i) {
             if (!csvNumber(fields[i], values[i]))
-                error("field " + std::to_string(i + 1) + " " + quoted(fields[i]) +
+                error("field " + std::to_string(i + 1) + " " + excerpt(fields[i]) +
                       " is not a number");
             if (!std::isfinite(values[i]))
-                error("field " + std::to_string(i + 1) + " " + quoted(fields[i]) +
+                error("field " + std::to_string(i + 1) + " " + excerpt(fields[i]) +
                       " is not finite");
         }
         p.positions.emplace_back(values[0], values[1], values[2]);

@@ -189,8 +189,8 @@ ParticleArrays readPdb(std::string_view data, const std::string& name) {
             if (!finiteNumber(field, q[k]))
                 lineError(name, line,
                           std::string(1, "xyz"[k]) + " (columns " + std::to_string(31 + 8 * k) +
-                              "-" + std::to_string(38 + 8 * k) + ") '" + std::string(field) +
-                              "' is not a finite number");
+                              "-" + std::to_string(38 + 8 * k) + ") " + excerpt(field) +
+                              " is not a finite number");
         }
         std::string element;
         if (record.size() > 76) element = elementSymbol(trimmedField(record.substr(76, 2)));
@@ -353,8 +353,8 @@ ParticleArrays readCif(std::string_view data, const std::string& name) {
                 const CifTokens::Token& v = row[std::size_t(column[k])];
                 if (!finiteNumber(v.text, q[k]))
                     lineError(name, v.line,
-                              std::string("_atom_site.") + kColumns[k] + " '" +
-                                  std::string(v.text.substr(0, 40)) + "' is not a finite number");
+                              std::string("_atom_site.") + kColumns[k] + " " + excerpt(v.text) +
+                                  " is not a finite number");
             }
             const CifTokens::Token& symbol = row[std::size_t(column[3])];
             addAtom(p, q, elementSymbol(symbol.text), name, symbol.line);

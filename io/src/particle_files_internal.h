@@ -24,6 +24,10 @@ std::string writePly(const ParticleArrays& p, const ParticleEncoding& e);
 /// "NAME: byte B: REASON".
 [[noreturn]] void byteError(const std::string& name, std::size_t byte, const std::string& reason);
 
+/// @p s quoted for a message: 'TEXT', at most 40 characters (then ...), control characters
+/// (line ends among them) shown as '?', so that a message stays one line.
+std::string excerpt(std::string_view s);
+
 /// Appends the shortest text that reads back as @p v (as a double with @p doubles, else as the
 /// float nearest @p v).
 void appendNumber(std::string& out, double v, bool doubles);

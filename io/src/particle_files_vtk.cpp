@@ -126,7 +126,7 @@ class VtkReader {
             } else if (key == "METADATA") {
                 skipMetadata();
             } else {
-                m_text->error("unknown keyword '" + std::string(key.substr(0, 40)) + "'");
+                m_text->error("unknown keyword " + excerpt(key));
             }
         }
         if (!m_points) m_text->error("no POINTS section");
@@ -143,8 +143,7 @@ class VtkReader {
         int major = 0;
         std::from_chars_result r =
             std::from_chars(version.data(), version.data() + version.size(), major);
-        if (r.ec != std::errc() || major < 1)
-            m_text->error("bad version '" + std::string(version.substr(0, 40)) + "'");
+        if (r.ec != std::errc() || major < 1) m_text->error("bad version " + excerpt(version));
         m_version = major;
         m_text->nextLine();
         if (m_text->atEnd()) m_text->error("no title line");
@@ -153,8 +152,7 @@ class VtkReader {
         if (equalsIgnoringCase(encoding, "BINARY")) {
             m_binary = true;
         } else if (!equalsIgnoringCase(encoding, "ASCII")) {
-            m_text->error("expected ASCII or BINARY, found '" +
-                          std::string(encoding.substr(0, 40)) + "'");
+            m_text->error("expected ASCII or BINARY, found " + excerpt(encoding));
         }
         m_text->nextLine();
     }
@@ -163,8 +161,8 @@ class VtkReader {
         const std::string_view kind = m_text->wordOnLine();
         if (m_dataset) m_text->error("a second DATASET");
         if (kind != "POLYDATA" && kind != "UNSTRUCTURED_GRID")
-            m_text->error("DATASET '" + std::string(kind.substr(0, 40)) +
-                          "' is not supported (POLYDATA or UNSTRUCTURED_GRID)");
+            m_text->error("DATASET " + excerpt(kind) +
+                          " is not supported (POLYDATA or UNSTRUCTURED_GRID)");
         m_dataset = true;
     }
 
@@ -204,8 +202,8 @@ class VtkReader {
             m_text->skipSpace();
             const std::string_view word = m_text->wordOnLine();
             if (word != array)
-                m_text->error(std::string(key) + ": expected " + array + ", found '" +
-                              std::string(word.substr(0, 40)) + "'");
+                m_text->error(std::string(key) + ": expected " + array + ", found " +
+                              excerpt(word));
             const VtkType& t = type();
             m_text->nextLine();
             skipValues(array[0] == 'O' ? cells : size, t, array);
@@ -231,7 +229,7 @@ class VtkReader {
         std::uint64_t components = 1;
         if (!m_text->atLineEnd()) components = count("a component count", 1);
         if (components < 1 || components > 4)
-            m_text->error("SCALARS " + array + ": " + std::to_string(components) +
+            m_text->error("SCALARS " + excerpt(array) + ": " + std::to_string(components) +
                           " components (1 to 4)");
         m_text->nextLine();
         // LOOKUP_TABLE NAME (the legacy format requires it; some writers leave it out)
@@ -241,7 +239,7 @@ class VtkReader {
             if (probe.wordOnLine() == "LOOKUP_TABLE") m_text->nextLine();
         }
         const std::uint64_t n = attributeCount("SCALARS");
-        readArray(array, components, n, t, "SCALARS " + array);
+        readArray(array, components, n, t, "SCALARS " + excerpt(array));
     }
 
     void readField() {
@@ -258,7 +256,7 @@ class VtkReader {
             const std::uint64_t components = count("a component count", 1);
             const std::uint64_t tuples = count("a tuple count", 1);
             const VtkType& t = type();
-            const std::string what = "FIELD array " + array;
+            const std::string what = "FIELD array " + excerpt(array);
             const bool wanted =
                 m_haveAttributes && m_pointData && (isRadiusName(array) || isStrengthName(array));
             if (wanted && tuples != m_attributeCount)
@@ -397,7 +395,7 @@ class VtkReader {
         if (word.empty()) m_text->error("expected a data type");
         for (const VtkType& t : kVtkTypes)
             if (equalsIgnoringCase(word, t.name)) return t;
-        m_text->error("unknown data type '" + std::string(word.substr(0, 40)) + "'");
+        m_text->error("unknown data type " + excerpt(word));
     }
 
     static const VtkType& type(std::string_view name) {

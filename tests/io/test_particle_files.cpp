@@ -435,11 +435,11 @@ TEST_CASE("malformed particle files: one line naming the file and the line or by
          "f: line 7: POINT_DATA 2 for 1 points"},
         {ParticleFormat::Vtk,
          vtk + "POINTS 1 float\n0 0 0\nPOINT_DATA 1\nFIELD f 1\nradius 1 2 float\n1 2\n",
-         "f: line 9: FIELD array radius: 2 tuples for 1 points"},
+         "f: line 9: FIELD array 'radius': 2 tuples for 1 points"},
         {ParticleFormat::Vtk,
          vtk + "POINTS 1 float\n0 0 0\nPOINT_DATA 1\nSCALARS radius float 2\n"
                "LOOKUP_TABLE default\n1 2\n",
-         "f: line 10: SCALARS radius: 2 components (a radius or strength array has 1)"},
+         "f: line 10: SCALARS 'radius': 2 components (a radius or strength array has 1)"},
         {ParticleFormat::Vtk, "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\n",
          "f: line 4: DATASET 'STRUCTURED_POINTS' is not supported (POLYDATA or UNSTRUCTURED_GRID)"},
         {ParticleFormat::Vtk, vtk, "f: line 5: no POINTS section"},
