@@ -232,12 +232,10 @@ class VtkReader {
             m_text->error("SCALARS " + excerpt(array) + ": " + std::to_string(components) +
                           " components (1 to 4)");
         m_text->nextLine();
-        // LOOKUP_TABLE NAME (the legacy format requires it; some writers leave it out)
-        {
-            m_text->skipSpace();
-            TextCursor probe = *m_text;
-            if (probe.wordOnLine() == "LOOKUP_TABLE") m_text->nextLine();
-        }
+        // LOOKUP_TABLE NAME (the legacy format requires it; some writers leave it out). Binary
+        // data starts right after the line end: nothing is skipped before it.
+        if (!m_binary) m_text->skipSpace();
+        if (m_data.substr(m_text->position(), 12) == "LOOKUP_TABLE") m_text->nextLine();
         const std::uint64_t n = attributeCount("SCALARS");
         readArray(array, components, n, t, "SCALARS " + excerpt(array));
     }

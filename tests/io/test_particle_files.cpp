@@ -215,12 +215,18 @@ TEST_CASE("binary VTK written byte by byte: big-endian double and float") {
         f += bigEndian(0.75) + bigEndian(2.0);
         f += "\nSCALARS density float\nLOOKUP_TABLE default\n" + bigEndian(1000.0f) +
              bigEndian(999.0f) + "\n";
+        // Without its LOOKUP_TABLE line, and binary data of white space bytes: floats of the
+        // bits 0x0a0b0c0d ("\n\v\f\r") and 0x20202020 ("    ")
+        f += "SCALARS strength float 1\n" + bytes({10, 11, 12, 13, 32, 32, 32, 32}) + "\n";
         const ParticleArrays p = parseParticles(f, ParticleFormat::Vtk, "a.vtk");
         REQUIRE(p.positions.size() == 2);
         REQUIRE(p.positions[0] == Vec3(1.5, -2, 0.25));
         REQUIRE(p.positions[1] == Vec3(3, 0.5, -0.125));
         REQUIRE(p.radius == std::vector<Real>{0.75, 2});
-        REQUIRE(p.strength.empty());
+        const std::uint32_t bits[2] = {0x0a0b0c0d, 0x20202020};
+        float strength[2];
+        std::memcpy(strength, bits, sizeof strength);
+        REQUIRE(p.strength == std::vector<Real>{strength[0], strength[1]});
     }
     SECTION("UNSTRUCTURED_GRID of floats with CELLS, CELL_TYPES and FIELD arrays") {
         std::string f = header + "UNSTRUCTURED_GRID\nPOINTS 2 float\n";
