@@ -297,8 +297,7 @@ ParticleFormat particleFormatFromPath(const std::string& path) {
     for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
     ParticleFormat f = ParticleFormat::Vtk;
     if (lower == "ent") return ParticleFormat::Pdb;
-    if (lower != "mmcif" && particleFormatFromName(lower, f)) return f;
-    if (lower == "mmcif") return ParticleFormat::Cif;
+    if (particleFormatFromName(lower, f)) return f;
     const std::string reason = "unknown particle file extension '" +
                                (ext.empty() ? "" : "." + ext) + "' (give \"format\")";
     throw IoError(path, path + ": " + reason, reason);
