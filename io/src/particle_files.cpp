@@ -85,7 +85,23 @@ void checkArrays(const ParticleArrays& p, bool doubles) {
 
 // ----- binary XYZ: little-endian float32 x y z, 12 bytes a particle, nothing else
 
+/// Whether @p data is text: printable ASCII and white space only, with a line end. Float32
+/// data almost never is (each of its bytes would have to be one of 100 of the 256 values).
+bool looksLikeText(std::string_view data) {
+    bool lineEnd = false;
+    for (char c : data) {
+        const unsigned char u = static_cast<unsigned char>(c);
+        if (u == '\n') lineEnd = true;
+        if ((u < 0x20 && !isSpace(c)) || u > 0x7e) return false;
+    }
+    return lineEnd;
+}
+
 ParticleArrays readXyz(std::string_view data, const std::string& name) {
+    if (looksLikeText(data))
+        byteError(name, 0,
+                  "a text file, not binary XYZ (little-endian float32 x y z triples); give a text "
+                  "file of x,y,z rows as csv");
     if (data.size() % 12 != 0)
         byteError(name, data.size() - data.size() % 12,
                   "truncated: " + std::to_string(data.size()) +

@@ -325,6 +325,13 @@ TEST_CASE("binary XYZ") {
     REQUIRE(parseParticles("", ParticleFormat::Xyz, "e.xyz").positions.empty());
     REQUIRE(errorOf(f + "abcd", ParticleFormat::Xyz, "f.xyz") ==
             "f.xyz: byte 24: truncated: 28 bytes is not a whole number of 12-byte particles");
+    // A text file (as molecule .xyz files are) is refused, whatever its size
+    REQUIRE(errorOf("3\nwater\nO 0 0 0\nH 0.757 0.586 0\nH -0.757 0.586 0\n", ParticleFormat::Xyz,
+                    "w.xyz") ==
+            "w.xyz: byte 0: a text file, not binary XYZ (little-endian float32 x y z triples); "
+            "give a text file of x,y,z rows as csv");
+    REQUIRE(errorOf("1.5 2.5 3.5\n", ParticleFormat::Xyz, "t.xyz").find("t.xyz: byte 0: a text") ==
+            0);
     std::string nan = f;
     nan.replace(16, 4, bytes({0, 0, 0xc0, 0x7f}));
     REQUIRE(errorOf(nan, ParticleFormat::Xyz, "f.xyz") ==
