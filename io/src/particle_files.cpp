@@ -168,7 +168,8 @@ ParticleArrays readCsv(std::string_view data, const std::string& name) {
     std::size_t columns = 0, headerColumns = 0, firstRow = 0, headerLine = 0;
     bool content = false;
     std::array<std::string_view, kMaxColumns> fields;
-    std::size_t pos = 0, line = 0;
+    // A UTF-8 byte order mark (spreadsheets write one) is not part of the first field
+    std::size_t pos = data.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0, line = 0;
     auto error = [&](const std::string& reason) {
         throwFileError(name, "line " + std::to_string(line) + ": " + reason);
     };

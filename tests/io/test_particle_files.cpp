@@ -353,6 +353,9 @@ TEST_CASE("CSV with a header, comments and blank lines") {
     REQUIRE(q.strength.empty());
     REQUIRE(parseParticles("x,y,z\n", ParticleFormat::Csv, "h.csv").positions.empty());
     REQUIRE(parseParticles("", ParticleFormat::Csv, "e.csv").positions.empty());
+    // A UTF-8 byte order mark before the header
+    REQUIRE(parseParticles("\xEF\xBB\xBFx,y,z,r\n1,2,3,4\n", ParticleFormat::Csv, "b.csv").radius ==
+            std::vector<Real>{4});
     // The last row without a line end
     const ParticleArrays last = parseParticles("1,2,3\n4,5,6", ParticleFormat::Csv, "l.csv");
     REQUIRE(last.positions.size() == 2);
