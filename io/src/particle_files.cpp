@@ -4,6 +4,7 @@
 
 #include <blobtree/fields/error.h>
 #include <blobtree/io/file.h>
+#include <sys/mman.h>
 
 #include <array>
 #include <cctype>
@@ -19,6 +20,19 @@ namespace particle_files {
 
 void byteError(const std::string& name, std::size_t byte, const std::string& reason) {
     throwFileError(name, "byte " + std::to_string(byte) + ": " + reason);
+}
+
+void adviseHugePages(void* p, std::size_t bytes) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    constexpr std::uintptr_t kHuge = std::uintptr_t(1) << 21;
+    if (p == nullptr || bytes < 2 * kHuge) return;
+    const std::uintptr_t start = (reinterpret_cast<std::uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
+    const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(kHuge - 1);
+    if (end > start) (void)::madvise(reinterpret_cast<void*>(start), end - start, MADV_HUGEPAGE);
+#else
+    (void)p;
+    (void)bytes;
+#endif
 }
 
 std::string excerpt(std::string_view s) {
@@ -108,7 +122,7 @@ ParticleArrays readXyz(std::string_view data, const std::string& name) {
                       " bytes is not a whole number of 12-byte particles");
     ParticleArrays p;
     const std::size_t n = data.size() / 12;
-    p.positions.resize(n);
+    resizeLarge(p.positions, n);
     const char* bytes = data.data();
     for (std::size_t i = 0; i < n; ++i) {
         for (int k = 0; k < 3; ++k) {
@@ -223,9 +237,9 @@ ParticleArrays readCsv(std::string_view data, const std::string& name) {
             const std::string_view rest = data.substr(std::min(pos, data.size()));
             const std::size_t lines = std::size_t(std::count(rest.begin(), rest.end(), '\n')) + 2;
             const std::size_t rows = std::min(lines, rest.size() / 6 + 2);
-            p.positions.reserve(rows);
+            reserveLarge(p.positions, rows);
             for (std::size_t i = 3; i < columns; ++i)
-                (roles[i] == 3 ? p.radius : p.strength).reserve(rows);
+                reserveLarge(roles[i] == 3 ? p.radius : p.strength, rows);
         } else if (count != columns) {
             error(std::to_string(count) + " fields, the first data row (line " +
                   std::to_string(firstRow) + ") has " + std::to_string(columns));

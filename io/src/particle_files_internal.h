@@ -10,6 +10,7 @@
 #include <cstring>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace blobtree::particle_files {
 
@@ -37,6 +38,26 @@ void appendBinary(std::string& out, double v, bool doubles, bool bigEndian);
 
 /// Appends the 4 bytes of @p v in the given byte order.
 void appendInt32(std::string& out, std::int32_t v, bool bigEndian);
+
+/// Asks the system to back the @p bytes at @p p with huge pages where it can (Linux:
+/// madvise MADV_HUGEPAGE on the whole 2 MiB pages inside the range; nothing elsewhere or for
+/// less than 4 MiB). Filling fresh memory page by page of 4 KiB costs more than parsing
+/// binary particles; the advice changes no value.
+void adviseHugePages(void* p, std::size_t bytes);
+
+/// @p v reserved for @p n elements, with huge pages advised before anything touches them.
+template <typename T>
+void reserveLarge(std::vector<T>& v, std::size_t n) {
+    v.reserve(n);
+    adviseHugePages(v.data(), n * sizeof(T));
+}
+
+/// @p v resized to @p n elements, with huge pages advised before anything touches them.
+template <typename T>
+void resizeLarge(std::vector<T>& v, std::size_t n) {
+    reserveLarge(v, n);
+    v.resize(n);
+}
 
 /// The value of type T stored at @p p in the given byte order.
 template <typename T>

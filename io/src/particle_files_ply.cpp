@@ -47,9 +47,9 @@ VertexLayout vertexLayout(const PlyElement& e, TextCursor& text) {
 }
 
 void prepare(ParticleArrays& p, const VertexLayout& layout, std::uint64_t n) {
-    p.positions.resize(std::size_t(n));
-    if (layout.radius) p.radius.resize(std::size_t(n));
-    if (layout.strength) p.strength.resize(std::size_t(n));
+    resizeLarge(p.positions, std::size_t(n));
+    if (layout.radius) resizeLarge(p.radius, std::size_t(n));
+    if (layout.strength) resizeLarge(p.strength, std::size_t(n));
 }
 
 void store(ParticleArrays& p, std::size_t i, int role, double v) {

@@ -176,7 +176,7 @@ class VtkReader {
         m_text->nextLine();
         if (3 * n > limit(t)) tooMany(3 * n, t, "POINTS");
         m_points = n;
-        m_particles.positions.resize(std::size_t(n));
+        resizeLarge(m_particles.positions, std::size_t(n));
         std::size_t i = 0;
         int k = 0;
         readValues(3 * n, t, "POINTS", [&](double v, const char* where) {
@@ -288,7 +288,7 @@ class VtkReader {
                           " components (a radius or strength array has 1)");
         if (!out->empty()) m_text->error("a second " + array + " array");
         if (tuples > 0 && tuples > limit(t) / components) tooMany(tuples, t, what);
-        out->resize(std::size_t(tuples));
+        resizeLarge(*out, std::size_t(tuples));
         std::size_t i = 0;
         readValues(tuples, t, what, [&](double v, const char* where) {
             if (!std::isfinite(v)) valueError(where, what + ": a value is not finite");

@@ -6,17 +6,6 @@
 
 namespace blobtree {
 
-namespace {
-
-template <typename T>
-T load(const unsigned char* b) {
-    T v;
-    std::memcpy(&v, b, sizeof v);
-    return v;
-}
-
-}  // namespace
-
 bool plyType(std::string_view name, PlyType& type) {
     static const std::pair<const char*, PlyType> kNames[] = {
         {"char", PlyType::Int8},      {"int8", PlyType::Int8},       {"uchar", PlyType::UInt8},
@@ -32,50 +21,6 @@ bool plyType(std::string_view name, PlyType& type) {
         }
     }
     return false;
-}
-
-std::size_t plySize(PlyType t) {
-    switch (t) {
-        case PlyType::Int8:
-        case PlyType::UInt8:
-            return 1;
-        case PlyType::Int16:
-        case PlyType::UInt16:
-            return 2;
-        case PlyType::Int32:
-        case PlyType::UInt32:
-        case PlyType::Float32:
-            return 4;
-        case PlyType::Float64:
-            return 8;
-    }
-    return 1;
-}
-
-double plyDecode(const char* p, PlyType type, bool swap) {
-    unsigned char b[8];
-    const std::size_t size = plySize(type);
-    std::memcpy(b, p, size);
-    if (swap) std::reverse(b, b + size);
-    switch (type) {
-        case PlyType::Int8:
-            return double(static_cast<std::int8_t>(b[0]));
-        case PlyType::UInt8:
-            return double(b[0]);
-        case PlyType::Int16:
-            return double(load<std::int16_t>(b));
-        case PlyType::UInt16:
-            return double(load<std::uint16_t>(b));
-        case PlyType::Int32:
-            return double(load<std::int32_t>(b));
-        case PlyType::UInt32:
-            return double(load<std::uint32_t>(b));
-        case PlyType::Float32:
-            return double(load<float>(b));
-        case PlyType::Float64:
-            return load<double>(b);
-    }
-    return 0;
 }
 
 /// Parses the header at the start of @p text and leaves the cursor at the body.
