@@ -541,7 +541,8 @@ TEST_CASE("malformed particle files: one line naming the file and the line or by
 }
 
 // Run by hand: test_io "[.bench]" (BLOBTREE_PARTICLE_BENCH_N particles, 10^7 by default).
-// Prints each reader's speed over a file of random particles; asserts only what it read.
+// Prints each reader's speed (the fastest of 3 reads) over a file of random particles;
+// asserts only how many particles it read.
 TEST_CASE("particle file read speed", "[.bench]") {
     const char* env = std::getenv("BLOBTREE_PARTICLE_BENCH_N");
     const std::size_t n = env ? std::size_t(std::strtoull(env, nullptr, 10)) : 10000000;
@@ -565,13 +566,22 @@ TEST_CASE("particle file read speed", "[.bench]") {
     };
     for (const Variant& v : variants) {
         const std::string file = formatParticles(p, v.format, v.encoding);
-        const std::clock_t cpuStart = std::clock();
-        const auto start = std::chrono::steady_clock::now();
-        const ParticleArrays back = parseParticles(file, v.format, "bench");
-        const double seconds =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        const double cpu = double(std::clock() - cpuStart) / CLOCKS_PER_SEC;
-        REQUIRE(back.positions.size() == n);
+        // The fastest of 3 reads (the build machine is shared)
+        double seconds = kInfinity, cpu = 0;
+        std::size_t count = 0;
+        for (int run = 0; run < 3; ++run) {
+            const std::clock_t cpuStart = std::clock();
+            const auto start = std::chrono::steady_clock::now();
+            const ParticleArrays back = parseParticles(file, v.format, "bench");
+            const double wall =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            count = back.positions.size();
+            if (wall < seconds) {
+                seconds = wall;
+                cpu = double(std::clock() - cpuStart) / CLOCKS_PER_SEC;
+            }
+        }
+        REQUIRE(count == n);
         std::printf(
             "%-34s %zu particles, %6.1f MB: %6.3f s (CPU %6.3f s), %7.1f MB/s, %6.2f M "
             "particles/s\n",
