@@ -22,6 +22,7 @@ const char* kernelName(KernelType t) {
     case KernelType::Metaball: return "metaball";
     case KernelType::Blinn: return "blinn";
     case KernelType::InverseSquare: return "inverse_square";
+    case KernelType::CubicSpline: return "cubic_spline";
     }
     return "unknown";
 }
@@ -91,6 +92,19 @@ Real slopeUpperBound(const Kernel& k, Real a) {
         s = 2 * (((1 / a) / a) / a);
         rel = gamma(8);
         break;
+    case KernelType::CubicSpline:
+        if (a <= Real(0.5)) {
+            // |K'| = 6a (2 - 3a): 3a rounds by 3a u <= 3u (2 - 3a) (as 2 - 3a >= 1/2), the
+            // subtraction and the two products once each, 6 roundings' worth
+            s = 6 * a * (2 - 3 * a);
+            rel = gamma(12);
+        } else {
+            // |K'| = 6 (1 - a)^2, 1 - a exact (Sterbenz): 2 roundings
+            Real q = 1 - a;
+            s = 6 * (q * q);
+            rel = gamma(4);
+        }
+        break;
     }
     return nextUp(s * (1 + rel));
 }
@@ -107,6 +121,7 @@ Real slopePeak(const Kernel& k) {
     case KernelType::Metaball: return Real(1) / 3;
     case KernelType::Blinn: return 1 / std::sqrt(2 * k.blobbiness);
     case KernelType::InverseSquare: return kInfinity;
+    case KernelType::CubicSpline: return Real(1) / 3;
     }
     return kInfinity;
 }
@@ -117,6 +132,11 @@ Real Kernel::lipschitz() const {
     if (!(aCut > 0)) return 0;
     switch (type) {
     case KernelType::Metaball: return 2;  // 6a at a = 1/3, exactly
+    case KernelType::CubicSpline:
+        // |K'| = 6a (2 - 3a) = 12a - 18a^2 for a <= 1/2 has (12a - 18a^2)' = 12 - 36a = 0 at
+        // a = 1/3, where it is 6/3 (2 - 1) = 2; on (1/2, 1) |K'| = 6 (1 - a)^2 falls from
+        // 3/2 to 0. So max |K'| = 2, exactly.
+        return 2;
     case KernelType::Poly:
         if (exponent == 1) return 2;  // 2a at a = 1, exactly
         break;
@@ -161,7 +181,8 @@ Interval Kernel::range(Real a0, Real a1) const {
     auto err = [&](Real a, Real v) -> Real {
         switch (type) {
         case KernelType::Wyvill:
-        case KernelType::Metaball: return gamma(8) * v;  // positive factors, 8 roundings
+        case KernelType::Metaball:
+        case KernelType::CubicSpline: return gamma(8) * v;  // positive terms, 8 roundings
         case KernelType::Poly: return gamma(exponent + 3) * v;
         case KernelType::Blinn: {
             // exp(-b a^2) has relative error (2 b a^2 + 3) u (the argument's two roundings,

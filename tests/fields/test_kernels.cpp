@@ -42,6 +42,7 @@ std::vector<Config> allConfigs() {
     for (int k : {1, 2, 3, 4, 5, 6, 16})
         c.push_back({"poly" + std::to_string(k), KernelSpec::poly(k)});
     c.push_back({"metaball", KernelSpec::metaball()});
+    c.push_back({"cubic_spline", KernelSpec::cubicSpline()});
     // Cut kernels with several strengths and thresholds; (1.2, 1) puts Blinn's slope peak
     // 1/sqrt(2b) outside the support for b = 3 and 10, (1.5, 1) for b = 0.5.
     struct ST {
@@ -88,6 +89,10 @@ LD refUncut(const KernelSpec& s, LD a) {
         return a < 1 ? 1.5L * (1 - a) * (1 - a) : 0;
     case KernelType::Blinn: return std::exp(-(LD)s.blobbiness * a * a);
     case KernelType::InverseSquare: return a > 0 ? 1 / (a * a) : (LD)INFINITY;
+    case KernelType::CubicSpline:
+        // The contract's form; in long double its rounding is a few 2^-64 against K >= 1/4
+        if (a <= 0.5L) return 6 * a * a * a - 6 * a * a + 1;
+        return a < 1 ? 2 * (1 - a) * (1 - a) * (1 - a) : 0;
     }
     return 0;
 }
@@ -97,7 +102,8 @@ LD refUncutSq(const KernelSpec& s, LD u) {
     switch (s.type) {
     case KernelType::Wyvill: return u < 1 ? (1 - u) * (1 - u) * (9 - 4 * u) / 9 : 0;
     case KernelType::Poly: return u < 1 ? std::pow(1 - u, s.exponent) : 0;
-    case KernelType::Metaball: return refUncut(s, std::sqrt(u));
+    case KernelType::Metaball:
+    case KernelType::CubicSpline: return refUncut(s, std::sqrt(u));
     case KernelType::Blinn: return std::exp(-(LD)s.blobbiness * u);
     case KernelType::InverseSquare: return u > 0 ? 1 / u : (LD)INFINITY;
     }
@@ -118,6 +124,10 @@ LD refSlope(const KernelSpec& s, LD a) {
         return a <= 1 ? 3 * (1 - a) : 0;
     case KernelType::Blinn: return 2 * (LD)s.blobbiness * a * std::exp(-(LD)s.blobbiness * a * a);
     case KernelType::InverseSquare: return a > 0 ? 2 / (a * a * a) : (LD)INFINITY;
+    case KernelType::CubicSpline:
+        // K' = 18a^2 - 12a for a <= 1/2, -6 (1 - a)^2 for 1/2 < a < 1
+        if (a <= 0.5L) return 12 * a - 18 * a * a;
+        return a <= 1 ? 6 * (1 - a) * (1 - a) : 0;
     }
     return 0;
 }
@@ -153,6 +163,7 @@ double valueTolerance(const Config& c, const Kernel& k, double a) {
         return 2 * ((2 * bu + 3) * kU * (double)K + kU * k.shift);
     }
     case KernelType::InverseSquare: return 2 * (3 * kU * (double)K + kU * k.shift);
+    case KernelType::CubicSpline: return 2 * 7 * kU * (double)K;  // cubicSplinePieces
     }
     return 0;
 }
@@ -206,6 +217,7 @@ TEST_CASE("kernel names and spec equality", "[kernels]") {
     CHECK(std::string(kernelName(KernelType::Metaball)) == "metaball");
     CHECK(std::string(kernelName(KernelType::Blinn)) == "blinn");
     CHECK(std::string(kernelName(KernelType::InverseSquare)) == "inverse_square");
+    CHECK(std::string(kernelName(KernelType::CubicSpline)) == "cubic_spline");
 
     // Only the parameters the type uses take part
     KernelSpec w1 = KernelSpec::wyvill(), w2 = KernelSpec::wyvill();
@@ -227,9 +239,16 @@ TEST_CASE("kernel names and spec equality", "[kernels]") {
     CHECK(KernelSpec::wyvill() != KernelSpec::metaball());
     CHECK(KernelSpec::poly(3) != KernelSpec::wyvill());  // same default exponent, other type
     CHECK(KernelSpec::blinn(3) != KernelSpec::inverseSquare());
+    CHECK(KernelSpec::cubicSpline() == KernelSpec::cubicSpline());
+    CHECK(KernelSpec::cubicSpline() != KernelSpec::metaball());
+    KernelSpec cs = KernelSpec::cubicSpline();
+    cs.exponent = 5;
+    cs.blobbiness = 0.25;
+    CHECK(cs == KernelSpec::cubicSpline());  // no parameters
     CHECK(KernelSpec::wyvill().compact());
     CHECK(KernelSpec::poly(4).compact());
     CHECK(KernelSpec::metaball().compact());
+    CHECK(KernelSpec::cubicSpline().compact());
     CHECK_FALSE(KernelSpec::blinn(2).compact());
     CHECK_FALSE(KernelSpec::inverseSquare().compact());
 }
@@ -344,7 +363,8 @@ TEST_CASE("kernel values match the closed forms", "[kernels]") {
             if (!(a < k.aCut)) CHECK(v == 0);
 
             // valueSq at u = a^2 rounded to double: the reference is taken at that exact u.
-            // Metaball's square root a = sqrt(u) is off by u/2 ulp, which K amplifies by |K'| a.
+            // Metaball's and the cubic spline's square root a = sqrt(u) is off by u/2 ulp, which
+            // K amplifies by |K'| a.
             double uSq = a * a;
             LD aSq = std::sqrt((LD)uSq);
             double vSq = k.valueSq(uSq);
@@ -354,7 +374,7 @@ TEST_CASE("kernel values match the closed forms", "[kernels]") {
                 continue;
             }
             double tolSq = valueTolerance(c, k, (double)aSq);
-            if (c.spec.type == KernelType::Metaball)
+            if (c.spec.type == KernelType::Metaball || c.spec.type == KernelType::CubicSpline)
                 tolSq += 2 * kU * (double)(refSlope(c.spec, aSq) * aSq);
             // Cut kernels: the support test u < aCut^2 rounds aCut^2; within that rounding of
             // the cut both values are within |K'(aCut)| aCut u of 0.
@@ -421,9 +441,11 @@ TEST_CASE("kernel derivative matches finite differences", "[kernels]") {
             if (c.spec.type == KernelType::InverseSquare && a < 0.05) continue;
             LD h = c.spec.type == KernelType::InverseSquare ? 1e-4L * a : 1e-4L;
             // Keep the stencil off the kinks: 0 (K even in a: fine), 1/3 (metaball's K''
-            // jumps), 1 and aCut (support end)
+            // jumps), 1/2 (the cubic spline's K''' jumps from 36 to -12: the stencil's error
+            // across it is of order 48 h^2, 5e-7), 1 and aCut (support end)
             auto near = [&](LD x) { return std::fabs(a - x) < 3 * h; };
             if (near(1.0L / 3) && c.spec.type == KernelType::Metaball) continue;
+            if (near(0.5L) && c.spec.type == KernelType::CubicSpline) continue;
             if (near(1) || near(k.aCut)) continue;
             auto f = [&](LD x) { return refUncut(c.spec, std::fabs(x)); };
             LD fd = (8 * (f(a + h) - f(a - h)) - (f(a + 2 * h) - f(a - 2 * h))) / (12 * h);
@@ -463,6 +485,7 @@ TEST_CASE("kernel global Lipschitz bound is a tight upper bound", "[kernels]") {
     CHECK(std::fabs(l3 - 6 / std::sqrt(5.0) * 16 / 25) <= 1e-14);
     CHECK(Kernel::resolve(KernelSpec::metaball(), 1, 1).lipschitz() == 2);
     CHECK(Kernel::resolve(KernelSpec::poly(1), 1, 1).lipschitz() == 2);
+    CHECK(Kernel::resolve(KernelSpec::cubicSpline(), 1, 1).lipschitz() == 2);  // |K'(1/3)|
     // Blinn with b = 4: sqrt(8) e^(-1/2) = 1.7155 (peak inside the support)
     double l4 = Kernel::resolve(KernelSpec::blinn(4), 1, 1e-6).lipschitz();
     CHECK(std::fabs(l4 - 1.7155) <= 5e-5);
@@ -586,7 +609,8 @@ TEST_CASE("kernel polynomial coefficients", "[kernels]") {
         for (int i = 0; i <= kx; ++i) CHECK(coeff[i] == (i % 2 ? -1 : 1) * pascal[kx][i]);
     }
     // Not polynomial, or out of the supported exponents
-    for (KernelSpec s : {KernelSpec::metaball(), KernelSpec::blinn(3), KernelSpec::inverseSquare()}) {
+    for (KernelSpec s : {KernelSpec::metaball(), KernelSpec::blinn(3), KernelSpec::inverseSquare(),
+                         KernelSpec::cubicSpline()}) {
         Kernel k = Kernel::resolve(s, 1, 1e-3);
         CHECK_FALSE(k.isPolynomial());
         CHECK(k.polynomialCoefficients(coeff) == 0);
@@ -670,5 +694,147 @@ TEST_CASE("cut kernels are continuous at the cutoff", "[kernels]") {
         double a = k.aCut * (1 - 1e-6);
         double expect = (double)(slope * ((LD)k.aCut - a));
         CHECK(std::fabs(k.value(a) - expect) <= 2e-5 * expect);
+    }
+}
+
+TEST_CASE("cubic spline: Monaghan's M4, its junction at a = 1/2 and the support end", "[kernels]") {
+    Kernel k = Kernel::resolve(KernelSpec::cubicSpline(), 1, 1);
+    // Values exact in binary: K(0) = 1, K(1/4) = 23/32, K(1/2) = 1/4, K(3/4) = 1/32, K(1) = 0
+    const double at[] = {0, 0.25, 0.5, 0.75, 1}, want[] = {1, 0.71875, 0.25, 0.03125, 0};
+    for (int i = 0; i < 5; ++i) {
+        INFO("a=" << at[i]);
+        CHECK(k.value(at[i]) == want[i]);
+        CHECK(k.valueSq(at[i] * at[i]) == want[i]);
+    }
+    CHECK(k.derivative(0) == 0);
+    CHECK(k.derivativeSq(0) == -6);  // dK/du = -3 (2 - 3a): finite at the centre
+    CHECK(k.derivative(0.5) == -1.5);
+    CHECK(k.derivativeSq(0.25) == -1.5);  // K'(1/2) / (2 a) = -1.5 / 1
+    CHECK(std::fabs(k.derivative(1.0 / 3) + 2) <= 4 * kU);
+    CHECK(k.support() == 1);
+    CHECK_FALSE(k.isPolynomial());
+
+    // Monaghan's M4 with smoothing length h, q = r / h: pi h^3 W = 1 - 3/2 q^2 + 3/4 q^3 for
+    // q <= 1, (2 - q)^3 / 4 for 1 <= q <= 2, 0 beyond. With R = 2h, K(a) = pi h^3 W(2a).
+    auto m4 = [](LD q) -> LD {
+        if (q <= 1) return 1 - 1.5L * q * q + 0.75L * q * q * q;
+        return q < 2 ? (2 - q) * (2 - q) * (2 - q) / 4 : 0;
+    };
+    std::mt19937_64 rng(31);
+    testing::Uniform u01(0, 1.1);
+    for (int i = 0; i < 2000; ++i) {
+        double a = u01(rng);
+        INFO("a=" << a);
+        LD ref = m4(2 * (LD)a);
+        CHECK(std::fabs(k.value(a) - ref) <= 2 * 7 * kU * (double)ref + 4 * LDBL_EPSILON);
+    }
+
+    // Around a = 1/2 both pieces are evaluated and the smaller taken: every a within 2^-20 of
+    // 1/2 on a grid of 2^-36, and the ulps next to it, within the rounding bound of the
+    // long double closed form
+    std::vector<double> nearHalf;
+    for (int j = -16384; j <= 16384; ++j) nearHalf.push_back(0.5 + j * std::ldexp(1.0, -36));
+    double x = 0.5, y = 0.5;
+    for (int j = 0; j < 64; ++j) {
+        nearHalf.push_back(x = nextUp(x));
+        nearHalf.push_back(y = nextDown(y));
+    }
+    for (double a : nearHalf) {
+        INFO("a=" << a);
+        LD ref = refUncut(KernelSpec::cubicSpline(), a);
+        double v = k.value(a);
+        CHECK(std::fabs(v - ref) <= 2 * 7 * kU * (double)ref);
+        // valueSq at the rounded square: the square root's half ulp times |K'| a on top
+        double us = a * a;
+        LD refSq = refUncutSq(KernelSpec::cubicSpline(), us);
+        CHECK(std::fabs(k.valueSq(us) - refSq) <= 2 * 7 * kU * (double)refSq + 2 * kU * 1.5 * 0.5);
+    }
+
+    // C^2 at a = 1/2: the one-sided difference quotients of K' are means of K'' over the step,
+    // 6 - 18h inside (K'' = 36a - 12) and 6 - 6h outside (K'' = 12 (1 - a)); K' itself is
+    // rounded by a few ulps of 1.5, 1e-15 / h in the quotients
+    for (int e = 10; e <= 20; e += 5) {
+        double h = std::ldexp(1.0, -e);
+        INFO("h=" << h);
+        double left = (k.derivative(0.5) - k.derivative(0.5 - h)) / h;
+        double right = (k.derivative(0.5 + h) - k.derivative(0.5)) / h;
+        CHECK(std::fabs(left - (6 - 18 * h)) <= 1e-15 / h);
+        CHECK(std::fabs(right - (6 - 6 * h)) <= 1e-15 / h);
+        // and K is continuous with slope -3/2 across it: K(1/2 -+ h) = 1/4 +- 3/2 h + 3 h^2 -+ ...
+        CHECK(std::fabs(k.value(0.5 - h) - (0.25 + 1.5 * h + 3 * h * h - 6 * h * h * h)) <= 4 * kU);
+        CHECK(std::fabs(k.value(0.5 + h) - 2 * std::pow(0.5 - h, 3)) <= 4 * kU);
+    }
+
+    // The support end: K = 2 (1 - a)^3, K' = -6 (1 - a)^2, K'' = 12 (1 - a) all vanish at a = 1.
+    // For a = 1 - 2^-e every operation is exact, in a and in u = a^2 (exact up to e = 26).
+    for (int e : {4, 10, 20, 26}) {
+        double h = std::ldexp(1.0, -e), a = 1 - h;
+        INFO("1 - a = " << h);
+        CHECK(k.value(a) == 2 * h * h * h);
+        CHECK(k.valueSq(a * a) == 2 * h * h * h);
+        CHECK(k.derivative(a) == -6 * h * h);
+        CHECK(std::fabs(k.derivativeSq(a * a) - (-3 * h * h / a)) <= kU * 3 * h * h / a);
+    }
+    CHECK(k.value(nextDown(1.0)) <= 2 * std::pow(kU, 3));
+    CHECK(k.value(nextDown(1.0)) > 0);
+    CHECK(k.value(nextUp(1.0)) == 0);
+    CHECK(k.valueSq(1) == 0);
+    CHECK(k.derivativeSq(1) == 0);
+}
+
+TEST_CASE("cubic spline: SPH normalisation, the integral of K over space is pi R^3 / 8",
+          "[kernels]") {
+    // Closed form: the integral of K(|x| / R) over space is 4 pi R^3 times the integral of
+    // K(a) a^2 over [0, 1], and
+    //   int_0^1/2 (6a^5 - 6a^4 + a^2) da = 1/64 - 3/80 + 1/24 = 19/960,
+    //   int_1/2^1 2 (1 - a)^3 a^2 da = 2 int_0^1/2 b^3 (1 - b)^2 db = 2 (1/64 - 1/80 + 1/384)
+    //                                = 11/960,
+    // together 30/960 = 1/32, so the integral is pi R^3 / 8: W = 8 / (pi R^3) K integrates to 1,
+    // Monaghan's normalisation 1 / (pi h^3) of M4 with h = R / 2.
+    Kernel k = Kernel::resolve(KernelSpec::cubicSpline(), 1, 1);
+    auto f = [&](LD a) { return (LD)k.value((double)a) * a * a; };
+    // Composite Simpson on each piece (polynomials of degree 5): error (1/2) h^4 / 180 max
+    // |f''''| <= 0.5e-12 / 180 * 216 = 6e-13 for h = 1e-3, plus K's rounding 7 u K (relative)
+    const int n = 500;  // intervals per piece, h = 1e-3
+    LD sum = 0;
+    for (LD a0 : {0.0L, 0.5L}) {
+        LD h = 0.5L / n, s = f(a0) + f(a0 + 0.5L);
+        for (int i = 1; i < n; ++i) s += (i % 2 ? 4 : 2) * f(a0 + i * h);
+        sum += s * h / 3;
+    }
+    CHECK(std::fabs(sum - 1.0L / 32) <= 1e-12L);
+
+    // The same in 3D, independent of the radial reduction: the midpoint rule on a grid of
+    // cells of side c = R / 50 over [-R, R]^3, with valueSq. K(|x| / R) is C^2 everywhere; by
+    // Taylor's theorem about a cell's centre (the linear term integrates to 0) the rule's error
+    // on a cell is at most |H| / 2 times the integral of |x - x0|^2 over it, c^5 / 4, where |H|
+    // bounds the Hessian's norm. Its eigenvalues are K''(a) / R^2 and K'(a) / (a R^2), at most
+    // 12 / R^2 in magnitude (K'' = 36a - 12, K' / a = -6 (2 - 3a) inside). Only the cells that
+    // meet the ball (within radius R + sqrt(3) c) count, so the error is at most
+    // 12 / 8 (c / R)^2 * 4/3 pi (1 + sqrt(3) c / R)^3 R^3, 7e-3 of the integral.
+    for (double R : {1.0, 0.3}) {
+        INFO("R=" << R);
+        const int m = 100;
+        const double c = 2 * R / m, invR2 = 1 / (R * R);
+        LD total = 0;
+        for (int i = 0; i < m; ++i) {
+            double x = -R + (i + 0.5) * c;
+            for (int j = 0; j < m; ++j) {
+                double y = -R + (j + 0.5) * c;
+                for (int l = 0; l < m; ++l) {
+                    double z = -R + (l + 0.5) * c;
+                    total += k.valueSq((x * x + y * y + z * z) * invR2);
+                }
+            }
+        }
+        total *= (LD)c * c * c;
+        LD exact = kPi * (LD)R * R * R / 8;
+        LD rel = c / R;
+        LD bound = 12.0L / 8 * rel * rel * 4.0L / 3 * kPi * std::pow(1 + std::sqrt(3.0L) * rel, 3) *
+                   (LD)R * R * R;
+        INFO("grid integral " << (double)total << " exact " << (double)exact);
+        CHECK(std::fabs(total - exact) <= bound);
+        // Normalised as the SPH kernel W = 8 / (pi R^3) K
+        CHECK(std::fabs(total * 8 / (kPi * (LD)R * R * R) - 1) <= bound / exact);
     }
 }

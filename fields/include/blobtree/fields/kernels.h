@@ -9,7 +9,11 @@
 ///
 /// Sources of the formulas: Wyvill, McPheeters and Wyvill 1986 ("soft objects"); Blinn 1982
 /// ("blobby molecules"); Nishimura et al. 1985 ("metaballs"); (1 - a^2)^k is POV-Ray's blob for
-/// k = 2 (Murakami and Ichihara 1987) and Blender's metaball for k = 3.
+/// k = 2 (Murakami and Ichihara 1987) and Blender's metaball for k = 3. The cubic spline is the
+/// SPH kernel M4 (Monaghan and Lattanzio 1985; Monaghan 1992, "Smoothed particle
+/// hydrodynamics") with smoothing length h = R / 2, scaled so that K(0) = 1: in 3D the
+/// normalised SPH kernel is W(r) = 8 / (pi R^3) K(r / R), so the integral of K over space is
+/// pi R^3 / 8.
 
 #include <blobtree/fields/interval.h>
 #include <blobtree/fields/math.h>
@@ -21,7 +25,7 @@
 
 namespace blobtree {
 
-enum class KernelType : std::uint8_t { Wyvill, Poly, Metaball, Blinn, InverseSquare };
+enum class KernelType : std::uint8_t { Wyvill, Poly, Metaball, Blinn, InverseSquare, CubicSpline };
 
 /// A kernel as the user names it: type and parameters.
 struct KernelSpec {
@@ -38,6 +42,7 @@ struct KernelSpec {
     static KernelSpec metaball() { return {KernelType::Metaball, 3, 3}; }
     static KernelSpec blinn(Real b) { return {KernelType::Blinn, 3, b}; }
     static KernelSpec inverseSquare() { return {KernelType::InverseSquare, 3, 3}; }
+    static KernelSpec cubicSpline() { return {KernelType::CubicSpline, 3, 3}; }
 
     bool compact() const { return type != KernelType::Blinn && type != KernelType::InverseSquare; }
     /// Same type and the same values of the parameters that type uses.
@@ -45,7 +50,8 @@ struct KernelSpec {
     bool operator!=(const KernelSpec& o) const { return !(*this == o); }
 };
 
-/// Scene name of a kernel type ("wyvill", "poly", "metaball", "blinn", "inverse_square").
+/// Scene name of a kernel type ("wyvill", "poly", "metaball", "blinn", "inverse_square",
+/// "cubic_spline").
 const char* kernelName(KernelType t);
 
 
@@ -73,7 +79,8 @@ struct Kernel {
     Real value(Real a) const;
     /// dK/da for a >= 0 (0 beyond the support; for inverse square, -inf at a = 0).
     Real derivative(Real a) const;
-    /// K as a function of u = a^2 (no square root for all but the metaball kernel).
+    /// K as a function of u = a^2 (no square root for all but the metaball and cubic spline
+    /// kernels).
     Real valueSq(Real u) const;
     /// dK/du, u = a^2; the field's gradient is s dK/du * 2 (p - q) / R^2 (q: closest point).
     Real derivativeSq(Real u) const;
@@ -96,7 +103,9 @@ struct Kernel {
     /// True for Poly and Wyvill: K is a polynomial in u = a^2 on [0, 1), and
     /// polynomialCoefficients gives it. Poly exponents outside [1, KernelSpec::kMaxPolyExponent]
     /// (which the scene loader rejects) count as not polynomial, so that a true result always
-    /// comes with coefficients.
+    /// comes with coefficients. The metaball and cubic spline kernels are piecewise
+    /// polynomials in a, not polynomials in u: false (rays through them take the generic,
+    /// bracketed path).
     bool isPolynomial() const {
         return type == KernelType::Wyvill ||
                (type == KernelType::Poly && exponent >= 1 &&
@@ -114,6 +123,28 @@ struct Kernel {
 // with one switch on the type and a support test each. Factored forms keep the values
 // accurate near the support boundary: Wyvill's polynomial is (1 - u)^2 (9 - 4u) / 9, and in
 // terms of a, 1 - a^2 = (1 - a)(1 + a) has no cancellation.
+//
+// The cubic spline, K = 6a^3 - 6a^2 + 1 for a <= 1/2 and 2 (1 - a)^3 for 1/2 < a < 1: see
+// cubicSplinePieces. Its derivatives K' = -6a (2 - 3a) inside and -6 (1 - a)^2 outside meet
+// at -3/2, and K'' = 36a - 12 and 12 (1 - a) at 6: the spline is C^2. In terms of u, a =
+// sqrt(u), and the derivative's pieces split at u = 1/4 (where the exact sqrt(u) is 1/2):
+// dK/du = K' / (2a) is -3 (2 - 3a) inside (-6 at u = 0) and -3 (1 - a)^2 / a outside.
+
+/// The cubic spline kernel at 0 <= a <= 1 (NaN for NaN), without a branch: both pieces are
+/// evaluated and the smaller one taken. The outer polynomial minus the inner one is
+/// (1 - 2a)^3, so the smaller is the right piece; where rounding picks the other one (within
+/// about 1e-5 of a = 1/2, where both are 1/4 to first order) it is as accurate. Neither form
+/// cancels: with c = 1/2 - a (exact for a >= 1/4) the inner piece is 1/4 + c (3/2 + 6 a c)
+/// (= 1/4 + 3c/2 + 3c^2 - 6c^3, its Taylor series about 1/2), a sum of non-negative terms for
+/// a <= 1/2; the outer one is (1 - a)(2 (1 - a)^2) with 1 - a exact for a >= 1/2 (Sterbenz).
+/// Relative error at most gamma(7). The batch evaluation (tree/src/eval_batch.cpp) vectorises
+/// this same function, which is why it selects with a minimum.
+inline Real cubicSplinePieces(Real a) {
+    Real c = Real(0.5) - a, q = 1 - a;
+    Real inner = Real(0.25) + c * (Real(1.5) + 6 * a * c);
+    Real outer = q * (2 * q * q);
+    return std::min(inner, outer);
+}
 
 inline Real Kernel::valueSq(Real u) const {
     switch (type) {
@@ -137,6 +168,9 @@ inline Real Kernel::valueSq(Real u) const {
     case KernelType::InverseSquare:
         if (u >= aCut * aCut) return 0;
         return u > 0 ? std::max(1 / u - shift, Real(0)) : kInfinity;
+    case KernelType::CubicSpline:
+        if (u >= 1) return 0;
+        return cubicSplinePieces(std::sqrt(u));
     }
     return 0;
 }
@@ -163,6 +197,13 @@ inline Real Kernel::derivativeSq(Real u) const {
     case KernelType::InverseSquare:
         if (u >= aCut * aCut) return 0;
         return u > 0 ? -(1 / u) / u : -kInfinity;
+    case KernelType::CubicSpline: {
+        if (u >= 1) return 0;
+        Real a = std::sqrt(u);
+        if (u <= Real(0.25)) return -3 * (2 - 3 * a);
+        Real q = 1 - a;
+        return -3 * (q * q) / a;
+    }
     }
     return 0;
 }
@@ -209,6 +250,17 @@ inline Real Kernel::valueDerivativeSq(Real u, Real& dKdu) const {
         dKdu = -inv * inv;
         return std::max(inv - shift, Real(0));
     }
+    case KernelType::CubicSpline: {
+        if (u >= 1) break;
+        Real a = std::sqrt(u);
+        if (u <= Real(0.25)) {
+            dKdu = -3 * (2 - 3 * a);
+        } else {
+            Real q = 1 - a;
+            dKdu = -3 * (q * q) / a;
+        }
+        return cubicSplinePieces(a);
+    }
     }
     dKdu = 0;
     return 0;
@@ -236,6 +288,9 @@ inline Real Kernel::value(Real a) const {
     case KernelType::InverseSquare:
         if (a >= aCut) return 0;
         return a > 0 ? std::max((1 / a) / a - shift, Real(0)) : kInfinity;
+    case KernelType::CubicSpline:
+        if (a >= 1) return 0;
+        return cubicSplinePieces(a);
     }
     return 0;
 }
@@ -259,6 +314,12 @@ inline Real Kernel::derivative(Real a) const {
     case KernelType::InverseSquare:
         if (a >= aCut) return 0;
         return a > 0 ? -2 * (((1 / a) / a) / a) : -kInfinity;
+    case KernelType::CubicSpline: {
+        if (a >= 1) return 0;
+        if (a <= Real(0.5)) return -6 * a * (2 - 3 * a);
+        Real q = 1 - a;
+        return -6 * (q * q);
+    }
     }
     return 0;
 }
