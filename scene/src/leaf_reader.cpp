@@ -80,7 +80,8 @@ const KernelName kKernels[] = {{"wyvill", KernelType::Wyvill},
                                {"poly", KernelType::Poly},
                                {"metaball", KernelType::Metaball},
                                {"blinn", KernelType::Blinn},
-                               {"inverse_square", KernelType::InverseSquare}};
+                               {"inverse_square", KernelType::InverseSquare},
+                               {"cubic_spline", KernelType::CubicSpline}};
 
 /// The kernel type named by "kernel" (default "wyvill"), its name in @p name.
 KernelType kernelType(const JsonInput& in, const json& obj, const Where& w, std::string& name) {

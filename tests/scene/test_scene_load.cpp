@@ -126,6 +126,17 @@ TEST_CASE("kernels and their parameters", "[scene]") {
     CHECK(kernelOf(R"(, "kernel": "blinn")") == KernelSpec::blinn(3));
     CHECK(kernelOf(R"(, "kernel": "blinn", "blobbiness": 0.5)") == KernelSpec::blinn(0.5));
     CHECK(kernelOf(R"(, "kernel": "inverse_square")") == KernelSpec::inverseSquare());
+    CHECK(kernelOf(R"(, "kernel": "cubic_spline")") == KernelSpec::cubicSpline());
+    // It has no parameters, and writes back as it reads
+    CHECK_THROWS_WITH(kernelOf(R"(, "kernel": "cubic_spline", "exponent": 2)"),
+                      Catch::Contains("root.exponent") && Catch::Contains("\"poly\" only"));
+    Scene cs = parseScene(
+        R"({"root": {"type": "point", "center": [0,0,0], "radius": 1, "kernel": "cubic_spline"}})",
+        "k.json");
+    std::string written = writeScene(cs);
+    CHECK(written.find(R"("kernel": "cubic_spline")") != std::string::npos);
+    CHECK(parseScene(written, "w.json").root.node().primitive().kernel ==
+          KernelSpec::cubicSpline());
 }
 
 TEST_CASE("every skeleton and shape type loads", "[scene]") {

@@ -134,7 +134,8 @@ Camera framingCamera(const AABB& bounds, Real aspect, Real fovDeg = 40);
 const char* sceneSkeletonName(SkeletonType t);
 /// Scene spelling of an implicit shape ("sphere", "cube", ..., "polynomial").
 const char* sceneShapeName(ShapeType t);
-/// Scene spelling of a kernel ("wyvill", "poly", "metaball", "blinn", "inverse_square").
+/// Scene spelling of a kernel ("wyvill", "poly", "metaball", "blinn", "inverse_square",
+/// "cubic_spline").
 const char* sceneKernelName(KernelType t);
 
 }  // namespace blobtree
