@@ -1,3 +1,4 @@
 blobtree_add_test(tree
     SOURCES test_tree.cpp test_program.cpp test_ray_spans.cpp
+            test_batch_kernels.cpp
     DEPS blobtree::tree)

@@ -112,6 +112,14 @@ void batchPrims(const Tape& t, const PrimGroup& g, const Vec3* pts, std::size_t 
                 });
                 continue;
             }
+            if (k.type == KernelType::CubicSpline) {
+                // Kernel::valueSq for u <= uCut = 1, to the last bit: the same branch-free
+                // function of a = sqrt(u). This file is compiled without errno for the math
+                // functions (tree/CMakeLists.txt), so that sqrt is the vector instruction.
+                accumulatePointRun(g, run, qx, qy, qz, n, box, out,
+                                   [](Real u) { return cubicSplinePieces(std::sqrt(u)); });
+                continue;
+            }
             accumulatePointRun(g, run, qx, qy, qz, n, box, out,
                                [&k](Real u) { return k.valueSq(u); });
             continue;
