@@ -5,10 +5,11 @@
 // agree; the other kernels and difference nodes through the generic path):
 // - necks: two point blobs at (+-D, 0, 0) with iso set for a neck of radius r_n = 1e-1 ... 1e-8
 //   of the scene; rays in the neck plane at r_n (1 -+ delta), delta = 1e-1 ... 1e-12, and through
-//   the axis; kernels poly 2, wyvill, metaball, blinn, inverse square; also built at unit size
-//   under a scale transform.
+//   the axis; kernels poly 2, wyvill, metaball, blinn, inverse square, cubic spline; also built
+//   at unit size under a scale transform.
 // - grazing rays on one blob (point, segment, triangle, convex pentagon, box; wyvill, poly 3,
-//   metaball, blinn, inverse square) at closest distance rho_iso (1 -+ delta) from the skeleton:
+//   metaball, blinn, inverse square, cubic spline) at closest distance rho_iso (1 -+ delta) from
+//   the skeleton:
 //   random directions, and parallel to the segment or a face (the field is then a plateau).
 // - thin tubes and sheets: segment, triangle, pentagon, rectangle, with R making the thickness
 //   2 rho_iso a small fraction of the skeleton's size; rays through them at 0, 45 and 80 degrees,
@@ -112,6 +113,12 @@ struct KernelModel {
             }
             case KernelType::Blinn: return std::exp(-b * u);
             case KernelType::InverseSquare: return u > 0 ? 1 / u : std::numeric_limits<LD>::infinity();
+            case KernelType::CubicSpline: {
+                if (u >= 1) return 0;
+                LD a = std::sqrt(u);
+                if (a <= LD(0.5)) return 6 * a * a * a - 6 * a * a + 1;
+                return 2 * (1 - a) * (1 - a) * (1 - a);
+            }
         }
         return 0;
     }
@@ -130,6 +137,13 @@ struct KernelModel {
             }
             case KernelType::Blinn: return -b * std::exp(-b * u);
             case KernelType::InverseSquare: return -1 / (u * u);
+            case KernelType::CubicSpline: {
+                // dK/da / (2a): (18 a^2 - 12 a) / (2a) and -6 (1 - a)^2 / (2a)
+                if (u >= 1) return 0;
+                LD a = std::sqrt(u);
+                if (a <= LD(0.5)) return -3 * (2 - 3 * a);
+                return -3 * (1 - a) * (1 - a) / a;
+            }
         }
         return 0;
     }
@@ -153,6 +167,7 @@ const char* kernelLabel(const KernelSpec& k) {
         case KernelType::Metaball: return "metaball";
         case KernelType::Blinn: return "blinn";
         case KernelType::InverseSquare: return "inverse_square";
+        case KernelType::CubicSpline: return "cubic_spline";
     }
     return "?";
 }
@@ -1124,7 +1139,7 @@ void shellFamily(Report& rep, const Limits& lim, const std::vector<KernelSpec>& 
 
 const KernelSpec kPoly2 = KernelSpec::poly(2), kPoly3 = KernelSpec::poly(3), kWyvill = KernelSpec::wyvill(),
                  kMetaball = KernelSpec::metaball(), kBlinn = KernelSpec::blinn(3),
-                 kInvSq = KernelSpec::inverseSquare();
+                 kInvSq = KernelSpec::inverseSquare(), kCubic = KernelSpec::cubicSpline();
 
 void printReport(const Report& rep) {
     std::printf("%-40s %8s %8s %8s %8s %8s %12s %12s %12s %10s\n", "family / path", "clear", "found", "misses",
@@ -1157,8 +1172,8 @@ TEST_CASE("feature sweep: necks", "[.features-measure][.neck]") {
     Report rep;
     auto t0 = std::chrono::steady_clock::now();
     std::vector<Real> neck(std::begin(kNeckRel), std::end(kNeckRel));
-    neckFamily(rep, measureLimits(), {kPoly2, kWyvill, kMetaball, kBlinn, kInvSq}, false, neck);
-    neckFamily(rep, measureLimits(), {kPoly2, kMetaball}, true, neck);
+    neckFamily(rep, measureLimits(), {kPoly2, kWyvill, kMetaball, kBlinn, kInvSq, kCubic}, false, neck);
+    neckFamily(rep, measureLimits(), {kPoly2, kMetaball, kCubic}, true, neck);
     finishMeasure(rep, t0);
 }
 
@@ -1167,7 +1182,7 @@ TEST_CASE("feature sweep: grazing rays", "[.features-measure][.graze]") {
     auto t0 = std::chrono::steady_clock::now();
     std::vector<Real> d(std::begin(kDeltas), std::end(kDeltas));
     SingleConfig cfg;
-    cfg.kernels = {kWyvill, kPoly3, kMetaball, kBlinn, kInvSq};
+    cfg.kernels = {kWyvill, kPoly3, kMetaball, kBlinn, kInvSq, kCubic};
     cfg.grazeDeltas = cfg.plateauDeltas = d;
     singlePrimFamily(rep, "graze", measureLimits(), cfg);
     finishMeasure(rep, t0);
@@ -1178,7 +1193,7 @@ TEST_CASE("feature sweep: thin sheets and tubes", "[.features-measure][.thin]") 
     auto t0 = std::chrono::steady_clock::now();
     SingleConfig cfg;
     cfg.blobs = false;
-    cfg.kernels = {kWyvill, kPoly2, kMetaball, kBlinn};
+    cfg.kernels = {kWyvill, kPoly2, kMetaball, kBlinn, kCubic};
     cfg.thickness = {1e-2, 1e-3, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 1e-7, 1e-8};
     cfg.grazes = 1;
     cfg.grazeDeltas = cfg.plateauDeltas = {1e-1, 1e-2, 1e-4};
@@ -1216,7 +1231,7 @@ TEST_CASE("feature sweep: gaps", "[.features-measure][.gap]") {
     auto t0 = std::chrono::steady_clock::now();
     std::vector<Real> gap(std::begin(kGapRel), std::end(kGapRel));
     std::vector<Real> d(std::begin(kDeltas), std::end(kDeltas));
-    gapFamily(rep, measureLimits(), {kPoly2, kWyvill, kMetaball, kBlinn, kInvSq}, gap, d);
+    gapFamily(rep, measureLimits(), {kPoly2, kWyvill, kMetaball, kBlinn, kInvSq, kCubic}, gap, d);
     finishMeasure(rep, t0);
 }
 
@@ -1224,7 +1239,7 @@ TEST_CASE("feature sweep: shells", "[.features-measure][.shell]") {
     Report rep;
     auto t0 = std::chrono::steady_clock::now();
     std::vector<Real> sh(std::begin(kShellRel), std::end(kShellRel));
-    shellFamily(rep, measureLimits(), {kWyvill, kMetaball, kBlinn}, true, sh);
+    shellFamily(rep, measureLimits(), {kWyvill, kMetaball, kBlinn, kCubic}, true, sh);
     shellFamily(rep, measureLimits(), {kPoly2, kWyvill}, false, sh);
     finishMeasure(rep, t0);
 }
@@ -1267,16 +1282,16 @@ TEST_CASE("thin necks between two blobs: hits inside the neck radius, misses out
           "[raymarch][blob][features]") {
     Report rep;
     std::vector<Real> neck(std::begin(kNeckRel), std::end(kNeckRel));
-    neckFamily(rep, requiredLimits(), {kPoly2, kWyvill, kMetaball, kBlinn, kInvSq}, false, neck);
+    neckFamily(rep, requiredLimits(), {kPoly2, kWyvill, kMetaball, kBlinn, kInvSq, kCubic}, false, neck);
     // The same scenes built at unit size under a scale transform
-    neckFamily(rep, requiredLimits(), {kPoly2, kMetaball}, true, {1e-2, 1e-4, 1e-6, 1e-8});
+    neckFamily(rep, requiredLimits(), {kPoly2, kMetaball, kCubic}, true, {1e-2, 1e-4, 1e-6, 1e-8});
     requireClean(rep, 2000, 1600);
 }
 
 TEST_CASE("grazing rays on one blob of every skeleton and kernel", "[raymarch][blob][features]") {
     Report rep;
     SingleConfig cfg;
-    cfg.kernels = {kWyvill, kPoly3, kMetaball, kBlinn, kInvSq};
+    cfg.kernels = {kWyvill, kPoly3, kMetaball, kBlinn, kInvSq, kCubic};
     cfg.grazes = 2;
     cfg.plateaus = 1;
     cfg.grazeDeltas = {1e-1, 1e-2, 1e-4, 1e-6, 1e-9, 1e-12};
@@ -1289,7 +1304,7 @@ TEST_CASE("thin tubes and sheets: rays through them and along them", "[raymarch]
     Report rep;
     SingleConfig cfg;
     cfg.blobs = false;
-    cfg.kernels = {kWyvill, kPoly2, kMetaball};
+    cfg.kernels = {kWyvill, kPoly2, kMetaball, kCubic};
     cfg.thickness = {1e-4, 2e-7};
     cfg.grazes = 1;
     cfg.plateaus = 1;
@@ -1302,7 +1317,7 @@ TEST_CASE("thin tubes and sheets: rays through them and along them", "[raymarch]
 TEST_CASE("thin gaps between two plates: no hit in the gap, four crossings across it",
           "[raymarch][blob][features]") {
     Report rep;
-    gapFamily(rep, requiredLimits(), {kPoly2, kWyvill, kMetaball, kBlinn, kInvSq}, {1e-3, 1e-5, 1e-7},
+    gapFamily(rep, requiredLimits(), {kPoly2, kWyvill, kMetaball, kBlinn, kInvSq, kCubic}, {1e-3, 1e-5, 1e-7},
               {1e-2, 1e-6, 1e-12});
     requireClean(rep, 170, 220);
 }
@@ -1310,7 +1325,7 @@ TEST_CASE("thin gaps between two plates: no hit in the gap, four crossings acros
 TEST_CASE("thin spherical shells: the first hit is on the outer sphere", "[raymarch][blob][features]") {
     Report rep;
     std::vector<Real> sh(std::begin(kShellRel), std::end(kShellRel));
-    shellFamily(rep, requiredLimits(), {kWyvill, kMetaball, kBlinn}, true, sh);
+    shellFamily(rep, requiredLimits(), {kWyvill, kMetaball, kBlinn, kCubic}, true, sh);
     shellFamily(rep, requiredLimits(), {kPoly2, kWyvill}, false, sh);
     requireClean(rep, 1800, 0);
 }
@@ -1363,4 +1378,35 @@ TEST_CASE("exact path on primitives much smaller than the ray origin's distance"
         runPaths(rep, "small blob", sc, kWyvill, both, rays, labels);
     }
     requireClean(rep, 0, 0);
+}
+
+// The cubic spline is piecewise polynomial in the distance a, not in u = a^2: a ray's field
+// through it is not a polynomial in t, so the exact path must not take it, alone or mixed
+// with polynomial kernels, whatever method is asked for.
+TEST_CASE("the cubic spline kernel takes the generic ray path", "[raymarch][blob][features]") {
+    Tree mixed = sum({point(Vec3(0, 0, 0), 1, 1, kCubic), point(Vec3(0.5, 0, 0), 1, 1, kWyvill)});
+    Tree alone = sum({point(Vec3(0, 0, 0), 1, 1, kCubic), segment(Vec3(0, 0, 0), Vec3(1, 0, 0), 0.5, 1, kCubic)});
+    Program polynomial = compile(sum({point(Vec3(0, 0, 0), 1, 1, kWyvill), point(Vec3(0.5, 0, 0), 1, 1, kPoly2)}));
+    REQUIRE(isPiecewisePolynomial(polynomial));  // the control: the same scene with polynomials
+    for (const Tree& t : {mixed, alone}) {
+        Program p = compile(t);
+        CHECK_FALSE(isPiecewisePolynomial(p));
+        for (IntersectMethod m : {IntersectMethod::Auto, IntersectMethod::Exact}) {
+            IntersectOptions o;
+            o.method = m;
+            BlobIntersector bi(p, o);
+            CHECK_FALSE(bi.exact());
+            // And the generic path hits: the ray along x from -3 enters the blob at its iso
+            // radius, a = 0.3611758622321881 (12 a^3 - 12 a^2 + 1 = 0) for the lone point at 0
+            BlobHit h;
+            REQUIRE(bi.closestHit(Ray(Vec3(-3, 0, 0), Vec3(1, 0, 0)), 0, kInfinity, h));
+            CHECK(h.t < 3);
+        }
+    }
+    Program one = compile(point(Vec3(0, 0, 0), 1, 1, kCubic));
+    BlobIntersector bi(one, IntersectOptions());
+    CHECK_FALSE(bi.exact());
+    BlobHit h;
+    REQUIRE(bi.closestHit(Ray(Vec3(-3, 0, 0), Vec3(1, 0, 0)), 0, kInfinity, h));
+    CHECK(std::fabs(h.t - (3 - 0.3611758622321881)) <= 1e-9);
 }

@@ -26,7 +26,9 @@ public:
             case 2: return KernelSpec::metaball();
             case 3: return KernelSpec::blinn(uniform(1, 6));
             case 4: return KernelSpec::inverseSquare();
-            default: return KernelSpec::poly(3);
+            // The last draw was a second poly(3); it is the cubic spline now, which keeps the
+            // random numbers drawn for every seed as they were
+            default: return KernelSpec::cubicSpline();
         }
     }
 
