@@ -247,6 +247,8 @@ std::vector<NamedTree> rayCases() {
     c.push_back({"superellipsoid 0.4, 1.6",
                  implicit(ImplicitShape::superellipsoid(0.4, 1.6)).scaled(Vec3(1, 0.7, 0.5))});
     c.push_back({"superellipsoid 2.5, 0.3", implicit(ImplicitShape::superellipsoid(2.5, 0.3))});
+    // Last, so that the cases before it keep their indices and with them their random rays
+    c.push_back({"points, cubic spline", pointsScene(KernelSpec::cubicSpline(), 21)});
     return c;
 }
 
@@ -685,7 +687,8 @@ std::vector<NamedTree> lipschitzCases() {
                          {"metaball", KernelSpec::metaball()},
                          {"blinn 1", KernelSpec::blinn(1)},
                          {"blinn 6", KernelSpec::blinn(6)},
-                         {"inverse square", KernelSpec::inverseSquare()}};
+                         {"inverse square", KernelSpec::inverseSquare()},
+                         {"cubic spline", KernelSpec::cubicSpline()}};
     for (const K& k : kernels)
         c.push_back({std::string("point, ") + k.name, point(o, 0.8, 1, k.k)});
     const std::vector<Vec3> poly = {{0, 0, 0},     {1, 0, 0},   {1, 0.4, 0},
