@@ -729,11 +729,11 @@ TEST_CASE("cubic spline: Monaghan's M4, its junction at a = 1/2 and the support 
         CHECK(std::fabs(k.value(a) - ref) <= 2 * 7 * kU * (double)ref + 4 * LDBL_EPSILON);
     }
 
-    // Around a = 1/2 both pieces are evaluated and the smaller taken: every a within 2^-20 of
-    // 1/2 on a grid of 2^-36, and the ulps next to it, within the rounding bound of the
-    // long double closed form
+    // Around a = 1/2 both pieces are evaluated and the smaller taken, which rounding makes the
+    // other piece within 1.2e-6 of 1/2: every a within 2^-18 (3.8e-6) of 1/2 on a grid of
+    // 2^-34, and the ulps next to it, within the rounding bound of the long double closed form
     std::vector<double> nearHalf;
-    for (int j = -16384; j <= 16384; ++j) nearHalf.push_back(0.5 + j * std::ldexp(1.0, -36));
+    for (int j = -16384; j <= 16384; ++j) nearHalf.push_back(0.5 + j * std::ldexp(1.0, -34));
     double x = 0.5, y = 0.5;
     for (int j = 0; j < 64; ++j) {
         nearHalf.push_back(x = nextUp(x));

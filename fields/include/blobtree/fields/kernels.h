@@ -133,7 +133,7 @@ struct Kernel {
 /// The cubic spline kernel at 0 <= a <= 1 (NaN for NaN), without a branch: both pieces are
 /// evaluated and the smaller one taken. The outer polynomial minus the inner one is
 /// (1 - 2a)^3, so the smaller is the right piece; where rounding picks the other one (within
-/// about 1e-5 of a = 1/2, where both are 1/4 to first order) it is as accurate. Neither form
+/// 1.2e-6 of a = 1/2, where (1 - 2a)^3 is below a few ulps of 1/4) it is as accurate. Neither form
 /// cancels: with c = 1/2 - a (exact for a >= 1/4) the inner piece is 1/4 + c (3/2 + 6 a c)
 /// (= 1/4 + 3c/2 + 3c^2 - 6c^3, its Taylor series about 1/2), a sum of non-negative terms for
 /// a <= 1/2; the outer one is (1 - a)(2 (1 - a)^2) with 1 - a exact for a >= 1/2 (Sterbenz).
