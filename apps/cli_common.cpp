@@ -1,5 +1,9 @@
 #include "cli_common.h"
 
+#include <sys/resource.h>
+
+#include <unordered_set>
+
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
@@ -181,6 +185,33 @@ IntersectMethod intersectMethodFromName(const std::string& method) {
     if (method == "generic") return IntersectMethod::Generic;
     if (method == "exact") return IntersectMethod::Exact;
     return IntersectMethod::Auto;
+}
+
+}  // namespace blobtree::cli
+
+namespace blobtree::cli {
+
+double peakMemoryMiB() {
+    struct rusage u {};
+    if (getrusage(RUSAGE_SELF, &u) != 0) return 0;
+    return double(u.ru_maxrss) / 1024.0;  // kilobytes on Linux
+}
+
+Real sceneParticleRadius(const Tree& root) {
+    Real r = 0;
+    std::vector<const Node*> stack{root.id()};
+    std::unordered_set<const Node*> seen;
+    while (!stack.empty()) {
+        const Node* n = stack.back();
+        stack.pop_back();
+        if (!seen.insert(n).second) continue;
+        if (n->type == NodeType::Particles) {
+            Real pr = n->particles().input.particleRadius;
+            if (pr > 0 && (r == 0 || pr < r)) r = pr;
+        }
+        for (const Tree& c : n->children) stack.push_back(c.id());
+    }
+    return r;
 }
 
 }  // namespace blobtree::cli

@@ -60,6 +60,13 @@ void addVerifyCommand(CLI::App& parent, std::vector<Subcommand>& commands);
 /// The name of an input in messages: "<stdin>" for "-".
 std::string displayName(const std::string& path);
 
+/// This process's peak resident memory so far, in MiB (getrusage's ru_maxrss).
+double peakMemoryMiB();
+
+/// The smallest "particle_radius" of the scene's particle sets (0 if none gives one): the unit
+/// of `mesh --cube-size`.
+Real sceneParticleRadius(const Tree& root);
+
 /// All of @p path ("-": standard input), at most kMaxInputBytes. Throws IoError
 /// "NAME: REASON" if it cannot be read.
 constexpr std::uint64_t kMaxInputBytes = std::uint64_t(1) << 31;

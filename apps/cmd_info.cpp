@@ -45,6 +45,7 @@ int runInfo(const InfoOptions& opt) {
                     {"expanded", info.expandedNodes},
                     {"shared", info.sharedNodes}};
     out["depth"] = info.depth;
+    out["particles"] = info.particles;
     out["definitions"] = scene.definitions.size();
     out["bounds"] = boxJson(program.bounds());
     out["support"] = boxJson(program.support());
@@ -71,7 +72,7 @@ void addInfoCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
         "info", "Print node counts, depth, bounds, Lipschitz bound and program sizes as JSON");
     sub->footer(
         "Output: JSON with counts (per node kind, instances counted per use), nodes (unique, "
-        "expanded, shared), depth, definitions, bounds, support and extent ({min, max}, null for "
+        "expanded, shared), depth, particles (in the particle sets, per use), definitions, bounds, support and extent ({min, max}, null for "
         "an infinite side, null if empty), lipschitz (null if unbounded), iso, cutoff, scale and "
         "program (tapes, clauses, primitives, instances, groups, bvh_nodes, frames, bytes).");
     addSceneArgument(*sub, opt->scene);

@@ -21,6 +21,7 @@ namespace {
 struct MeshOptions {
     std::string scene, output;
     double voxelSize = 0;
+    double cubeSize = 0;
     int resolution = 0;
     std::string method = "mc";
     double adaptivity = 0;
@@ -32,8 +33,17 @@ int runMesh(const MeshOptions& opt) {
     std::optional<VdbFiles> vdb;
     if (opt.method == "vdb") vdb.emplace("mesh --method vdb");
     Scene scene = loadSceneArgument(opt.scene);
-    if (opt.voxelSize < 0 || opt.resolution < 0)
-        throw InputError("--voxel-size and --resolution must be positive");
+    if (opt.voxelSize < 0 || opt.resolution < 0 || opt.cubeSize < 0)
+        throw InputError("--voxel-size, --cube-size and --resolution must be positive");
+    double voxelSize = opt.voxelSize;
+    if (opt.cubeSize > 0) {
+        if (opt.voxelSize > 0) throw InputError("give --voxel-size or --cube-size, not both");
+        Real r = sceneParticleRadius(scene.root);
+        if (!(r > 0))
+            throw InputError("--cube-size is in units of a particle set's \"particle_radius\", "
+                             "which " + displayName(opt.scene) + " does not give");
+        voxelSize = opt.cubeSize * r;
+    }
     if (!(opt.adaptivity >= 0 && opt.adaptivity <= 1)) throw InputError("--adaptivity must be in [0, 1]");
     // "-" names standard input or output elsewhere: never a file of that name
     if (opt.output == "-")
@@ -42,8 +52,8 @@ int runMesh(const MeshOptions& opt) {
     checkWritable(opt.output);
     Program program = compileScene(scene, opt.scene);
     GridOptions grid;
-    grid.voxelSize = opt.voxelSize;
-    grid.resolution = opt.voxelSize > 0 ? 0 : (opt.resolution > 0 ? opt.resolution : 128);
+    grid.voxelSize = voxelSize;
+    grid.resolution = voxelSize > 0 ? 0 : (opt.resolution > 0 ? opt.resolution : 128);
     grid.threads = opt.threads;
     ProgressReporter reporter(opt.quiet);
     ProgressCallback progress = reporter.callback();
@@ -69,9 +79,9 @@ int runMesh(const MeshOptions& opt) {
         MeshTopology topo = analyzeMesh(mesh);
         std::fprintf(stderr,
                      "mesh: %zu vertices, %zu triangles, %zu boundary and %zu non-manifold edges, "
-                     "Euler characteristic %lld, %.3f s -> %s\n",
+                     "Euler characteristic %lld, peak memory %.0f MiB, %.3f s -> %s\n",
                      topo.vertices, topo.triangles, topo.boundaryEdges, topo.nonManifoldEdges,
-                     topo.eulerCharacteristic, seconds, opt.output.c_str());
+                     topo.eulerCharacteristic, peakMemoryMiB(), seconds, opt.output.c_str());
     }
     return kExitOk;
 }
@@ -89,6 +99,9 @@ void addMeshCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     addSceneArgument(*sub, opt->scene);
     sub->add_option("-o,--output", opt->output, "Output mesh file (.obj, .ply, .stl, .off)")->required();
     sub->add_option("--voxel-size", opt->voxelSize, "Cell size in scene units");
+    sub->add_option("--cube-size", opt->cubeSize,
+                    "Cell size in units of the scene's particle radius (\"particle_radius\" of "
+                    "its particle sets; 1.5 is splashsurf's example)");
     sub->add_option("--resolution", opt->resolution,
                     "Cells along the longest side of the bounds (default 128)");
     sub->add_option("--method", opt->method, "mc (default) or vdb")->check(CLI::IsMember({"mc", "vdb"}));

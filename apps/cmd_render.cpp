@@ -54,8 +54,9 @@ int runRender(const RenderOptions& opt) {
     }
     writePng(img, opt.output);
     if (!opt.quiet)
-        std::fprintf(stderr, "render: %dx%d, %zu rays, %.3f s -> %s\n", width, height, stats.rays,
-                     stats.seconds, opt.output.c_str());
+        std::fprintf(stderr, "render: %dx%d, %zu rays, peak memory %.0f MiB, %.3f s -> %s\n",
+                     width, height, stats.rays, peakMemoryMiB(), stats.seconds,
+                     opt.output.c_str());
     return kExitOk;
 }
 

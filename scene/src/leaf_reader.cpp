@@ -1,5 +1,7 @@
 #include "leaf_reader.h"
 
+#include <blobtree/io/particle_files.h>
+
 #include <algorithm>
 #include <initializer_list>
 #include <limits>
@@ -148,11 +150,135 @@ Tree readShape(const JsonInput& in, ShapeType type, const json& obj, const Where
     return in.built(w, [&] { return implicit(shape); });
 }
 
+/// A particle file's path as the scene names it, relative to the scene file's directory
+/// (to the working directory for standard input).
+std::string particlePath(const std::string& sceneFile, const std::string& path) {
+    if (path.empty() || path[0] == '/' || sceneFile == "<stdin>") return path;
+    std::size_t slash = sceneFile.rfind('/');
+    if (slash == std::string::npos) return path;
+    return sceneFile.substr(0, slash + 1) + path;
+}
+
+/// "positions": an array of points [[x, y, z], ...] or a flat array of 3N numbers.
+std::vector<Vec3> inlinePositions(const JsonInput& in, const json& v, const Where& w) {
+    in.array(v, w, "an array of points [x, y, z] or a flat array of 3N numbers");
+    if (v.empty() || !v[0].is_number()) return in.points(v, w);
+    if (v.size() % 3 != 0)
+        in.fail(w, "is a flat array of " + std::to_string(v.size()) +
+                       " numbers, not a multiple of 3 (x, y, z per particle)");
+    std::vector<Vec3> out(v.size() / 3);
+    for (std::size_t i = 0; i < out.size(); ++i)
+        for (int a = 0; a < 3; ++a)
+            out[i][a] = in.real(v[3 * i + std::size_t(a)],
+                                w.at(static_cast<std::int64_t>(3 * i + std::size_t(a))));
+    return out;
+}
+
+/// A per-particle array of @p n numbers (radius, strength).
+std::vector<Real> perParticle(const JsonInput& in, const json& v, const Where& w, std::size_t n,
+                              const char* what) {
+    if (v.size() != n)
+        in.fail(w, "has " + std::to_string(v.size()) + " " + what + " for " + std::to_string(n) +
+                       " particles");
+    std::vector<Real> out(n);
+    for (std::size_t i = 0; i < n; ++i) out[i] = in.real(v[i], w.at(static_cast<std::int64_t>(i)));
+    return out;
+}
+
+/// A particle set: its centres inline ("positions") or from a file ("file", "format"), the
+/// support radius (a number, an array, or "particle_radius" and "smoothing_length" in SPH
+/// units), strengths, kernel and weights.
+Tree readParticles(const JsonInput& in, const json& obj, const Where& w) {
+    const json* file = JsonInput::find(obj, "file");
+    const json* positions = JsonInput::find(obj, "positions");
+    if (file && positions) in.fail(w, "takes \"file\" or \"positions\", not both");
+    if (!file && !positions)
+        in.fail(w, "needs \"file\" (a particle file) or \"positions\" (the centres)");
+    ParticleInput p;
+    ParticleArrays arrays;
+    if (positions) {
+        if (JsonInput::find(obj, "format"))
+            in.fail(w.key("format"), "applies to \"file\" only");
+        arrays.positions = inlinePositions(in, *positions, w.key("positions"));
+    } else {
+        const std::string& path = in.string(*file, w.key("file"));
+        ParticleFormat format = ParticleFormat::Xyz;
+        try {
+            if (const json* f = JsonInput::find(obj, "format")) {
+                const std::string& name = in.string(*f, w.key("format"));
+                if (!particleFormatFromName(name, format))
+                    in.fail(w.key("format"), "unknown particle file format \"" + name +
+                                                 "\"; expected one of vtk, ply, xyz, csv, pdb, cif");
+                p.format = name;
+            } else {
+                format = particleFormatFromPath(path);
+            }
+            arrays = blobtree::readParticles(particlePath(in.file(), path), format,
+                                             in.limits().maxParticleFileBytes);
+        } catch (const IoError& e) {
+            in.fail(w.key("file"), e.what());
+        }
+        p.file = path;
+    }
+    const std::size_t n = arrays.positions.size();
+    p.positions = std::make_shared<const std::vector<Vec3>>(std::move(arrays.positions));
+    // Support radius
+    const json* radius = JsonInput::find(obj, "radius");
+    const json* particleRadius = JsonInput::find(obj, "particle_radius");
+    const json* smoothing = JsonInput::find(obj, "smoothing_length");
+    if (radius && particleRadius)
+        in.fail(w, "takes \"radius\" (the support radius) or \"particle_radius\", not both");
+    if (smoothing && !particleRadius)
+        in.fail(w.key("smoothing_length"), "is in units of \"particle_radius\", which is missing");
+    if (radius && radius->is_array()) {
+        p.radii = std::make_shared<const std::vector<Real>>(
+            perParticle(in, *radius, w.key("radius"), n, "radii"));
+    } else if (radius) {
+        p.radius = in.real(*radius, w.key("radius"));
+    } else if (particleRadius) {
+        p.particleRadius = in.real(*particleRadius, w.key("particle_radius"));
+        if (!(p.particleRadius > 0))
+            in.fail(w.key("particle_radius"), "must be > 0, got " + formatReal(p.particleRadius));
+        p.smoothingLength = smoothing ? in.real(*smoothing, w.key("smoothing_length")) : 2;
+        if (!(p.smoothingLength > 0))
+            in.fail(w.key("smoothing_length"),
+                    "must be > 0, got " + formatReal(p.smoothingLength));
+        // The cubic spline's compact support is twice the smoothing length
+        p.radius = 2 * p.smoothingLength * p.particleRadius;
+    } else if (!arrays.radius.empty()) {
+        p.radii = std::make_shared<const std::vector<Real>>(std::move(arrays.radius));
+    } else {
+        in.fail(w, "needs \"radius\" (the support radius), \"particle_radius\", or a file "
+                   "with a radius for each particle");
+    }
+    // Strength
+    const json* strength = JsonInput::find(obj, "strength");
+    if (strength && strength->is_array()) {
+        p.strengths = std::make_shared<const std::vector<Real>>(
+            perParticle(in, *strength, w.key("strength"), n, "strengths"));
+    } else if (strength) {
+        p.strength = in.real(*strength, w.key("strength"));
+    } else if (!arrays.strength.empty()) {
+        p.strengths = std::make_shared<const std::vector<Real>>(std::move(arrays.strength));
+    }
+    p.kernel = kernel(in, obj, w);
+    if (const json* weights = JsonInput::find(obj, "weights")) {
+        const std::string& name = in.string(*weights, w.key("weights"));
+        if (name == "sph") p.weights = ParticleWeights::Sph;
+        else if (name != "none")
+            in.fail(w.key("weights"), "unknown weights \"" + name + "\"" +
+                                          suggestion(name, std::vector<const char*>{"sph", "none"}) +
+                                          "; expected \"sph\" or \"none\"");
+    }
+    return in.built(w, [&] { return particles(std::move(p)); });
+}
+
 }  // namespace
 
 Tree readLeaf(const JsonInput& in, const NodeKind& kind, const json& obj, const Where& w) {
     if (kind.nodeClass == NodeClass::Skeleton) return readSkeletal(in, kind.skeleton, obj, w);
     if (kind.nodeClass == NodeClass::Shape) return readShape(in, kind.shape, obj, w);
+    if (kind.nodeClass == NodeClass::Particles) return readParticles(in, obj, w);
     in.fail(w, "internal: not a leaf");
 }
 

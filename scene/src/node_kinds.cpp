@@ -75,6 +75,11 @@ std::vector<NodeKind> makeNodeKinds() {
         kinds.push_back(skeletonKind(static_cast<SkeletonType>(i)));
     for (std::size_t i = 0; i < kShapeTypeCount; ++i)
         kinds.push_back(shapeKind(static_cast<ShapeType>(i)));
+    NodeKind particles{"particles", NodeClass::Particles};
+    particles.keys = {"positions", "file",    "format",          "radius",
+                      "strength",  "kernel",  "exponent",        "blobbiness",
+                      "weights",   "particle_radius", "smoothing_length"};
+    kinds.push_back(std::move(particles));
     for (const OperatorName& o : operatorNames()) {
         NodeKind kind{o.name, NodeClass::Operator};
         kind.op = o.op;

@@ -13,7 +13,7 @@
 namespace blobtree::detail {
 
 /// What a node kind is: a skeletal primitive, an implicit shape, or an inner node.
-enum class NodeClass : std::uint8_t { Skeleton, Shape, Operator };
+enum class NodeClass : std::uint8_t { Skeleton, Shape, Particles, Operator };
 
 /// The inner node kinds: the operators, and a ref to a definition.
 enum class OperatorKind : std::uint8_t { Sum, Max, Min, Difference, Transform, Ref };
@@ -32,7 +32,8 @@ struct NodeKind {
 };
 
 /// Every node kind: the skeletons in SkeletonType order, then the shapes in ShapeType order
-/// (so a leaf's kind is at its type's index), then the operators (with their aliases) and ref.
+/// (so a leaf's kind is at its type's index), then the particle set, then the operators (with
+/// their aliases) and ref.
 const std::vector<NodeKind>& nodeKinds();
 
 /// The kind of node @p obj from its "type"; refuses a missing or unknown type.

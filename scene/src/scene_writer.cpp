@@ -266,17 +266,21 @@ class SceneWriter {
         m_out += '}';
     }
 
+    void writeKernelSpec(const KernelSpec& k) {
+        m_out += ", \"kernel\": \"";
+        m_out += sceneKernelName(k.type);
+        m_out += '"';
+        if (k.type == KernelType::Poly) {
+            m_out += ", \"exponent\": " + std::to_string(k.exponent);
+        } else if (k.type == KernelType::Blinn) {
+            numberField("blobbiness", k.blobbiness);
+        }
+    }
+
     void writeKernel(const Primitive& p) {
         numberField("radius", p.radius);
         numberField("strength", p.strength);
-        m_out += ", \"kernel\": \"";
-        m_out += sceneKernelName(p.kernel.type);
-        m_out += '"';
-        if (p.kernel.type == KernelType::Poly) {
-            m_out += ", \"exponent\": " + std::to_string(p.kernel.exponent);
-        } else if (p.kernel.type == KernelType::Blinn) {
-            numberField("blobbiness", p.kernel.blobbiness);
-        }
+        writeKernelSpec(p.kernel);
     }
 
     void writePrimitive(const Primitive& p) {
@@ -287,6 +291,55 @@ class SceneWriter {
         std::visit([&](const auto& s) { std::decay_t<decltype(s)>::parameters(s, fields); },
                    p.skeleton);
         writeKernel(p);
+        m_out += '}';
+    }
+
+    void numberArray(const char* key, const std::vector<Real>& v) {
+        m_out += ", \"";
+        m_out += key;
+        m_out += "\": [";
+        for (std::size_t i = 0; i < v.size(); ++i) {
+            if (i) m_out += ", ";
+            appendNumber(m_out, v[i]);
+        }
+        m_out += ']';
+    }
+
+    /// A particle set: its file (as the scene named it) or its centres as a flat array, then
+    /// the arrays it holds inline (the same values whether they came from the file or not).
+    void writeParticles(const ParticleSet& ps) {
+        const ParticleInput& in = ps.input;
+        m_out += "{\"type\": \"particles\"";
+        if (!in.file.empty()) {
+            m_out += ", \"file\": ";
+            appendString(m_out, in.file);
+            if (!in.format.empty()) {
+                m_out += ", \"format\": ";
+                appendString(m_out, in.format);
+            }
+        } else {
+            m_out += ", \"positions\": [";
+            for (std::size_t i = 0; i < ps.size(); ++i)
+                for (int a = 0; a < 3; ++a) {
+                    if (i || a) m_out += ", ";
+                    appendNumber(m_out, ps.position(i)[a]);
+                }
+            m_out += ']';
+        }
+        if (in.radii) {
+            numberArray("radius", *in.radii);
+        } else if (in.particleRadius > 0) {
+            numberField("particle_radius", in.particleRadius);
+            numberField("smoothing_length", in.smoothingLength);
+        } else {
+            numberField("radius", in.radius);
+        }
+        if (in.strengths)
+            numberArray("strength", *in.strengths);
+        else
+            numberField("strength", in.strength);
+        writeKernelSpec(in.kernel);
+        if (in.weights == ParticleWeights::Sph) m_out += ", \"weights\": \"sph\"";
         m_out += '}';
     }
 
@@ -352,6 +405,11 @@ class SceneWriter {
                 }
                 if (n.type == NodeType::Primitive) {
                     writePrimitive(n.primitive());
+                    stack.pop_back();
+                    continue;
+                }
+                if (n.type == NodeType::Particles) {
+                    writeParticles(n.particles());
                     stack.pop_back();
                     continue;
                 }

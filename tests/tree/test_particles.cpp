@@ -112,7 +112,7 @@ TEST_CASE("particle set bounds over boxes contain the field", "[particles]") {
     int boxes = 0, whole = 0;
     for (std::uint64_t seed = 1; seed <= 12; ++seed) {
         bt::Rng rng(100 + seed);
-        // Large sets make big boxes take the whole-set bound (more than 2^16 candidates)
+        // Big boxes take the whole-set bound (more than 512 candidates), small ones the sum
         std::size_t n = seed % 4 == 0 ? 70000 : std::size_t(bt::uniformInt(rng, 50, 3000));
         Cloud c = randomCloud(rng, n, 1.0, seed % 2 == 0, seed % 3 == 0, seed % 5 == 0);
         Tree set = asParticles(c, 0.15, KernelSpec::poly(3));

@@ -126,7 +126,7 @@ Real evalInstGroup(const ProgramData& d, const InstGroup& g, const Vec3& p, Vec3
 /// back by the frame's A^T.
 Real evalParticles(const Tape& t, const ParticleGroup& g, const Vec3& p, Vec3* grad);
 /// Range of a particle set over a box: the sum of the ranges of the particles that reach it,
-/// or the whole set's range when more than 2^16 particles lie in the box's cells.
+/// or the whole set's range when more than 512 particles lie in the box's cells.
 Interval boundParticles(const Tape& t, const ParticleGroup& g, const AABB& box);
 /// Bound of |grad| of a particle set over a box (likewise).
 Real lipParticles(const Tape& t, const ParticleGroup& g, const AABB& box);

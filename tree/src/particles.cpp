@@ -156,8 +156,10 @@ void forParticlesNear(const ParticleGroup& g, const AABB& qbox, F&& f) {
     });
 }
 
-/// Particles to visit for a box before the whole-set bound is used instead.
-constexpr std::size_t kGatherLimit = std::size_t(1) << 16;
+/// Particles to visit for a box before the whole-set bound is used instead: a box holding more
+/// (a large box of a descent, a long segment of a ray) is split by its caller anyway, and the
+/// bound of a block of marching cubes inside a fluid would not exclude the surface.
+constexpr std::size_t kGatherLimit = 512;
 
 /// Number of particles in the grid ranges for @p qbox (widened by the reach), stopping once
 /// it passes @p limit.
@@ -165,8 +167,9 @@ std::size_t candidates(const ParticleGroup& g, const AABB& qbox, std::size_t lim
     std::size_t c = 0;
     if (!g.support.overlaps(qbox)) return 0;
     AABB wide(qbox.lo - Vec3::Constant(g.reach), qbox.hi + Vec3::Constant(g.reach));
-    g.grid.forEachRange(wide, [&](std::uint32_t b, std::uint32_t e) {
-        if (c <= limit) c += e - b;
+    g.grid.forEachRangeWhile(wide, [&](std::uint32_t b, std::uint32_t e) {
+        c += e - b;
+        return c <= limit;
     });
     return c;
 }

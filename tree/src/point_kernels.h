@@ -6,6 +6,7 @@
 
 #include <blobtree/fields/kernels.h>
 
+#include <cmath>
 #include <type_traits>
 
 namespace blobtree::detail {
@@ -31,6 +32,11 @@ void withPointKernel(const Kernel& k, F&& f) {
             case 3: poly(std::integral_constant<int, 3>()); break;
             default: poly(std::integral_constant<int, 4>()); break;
         }
+        return;
+    }
+    if (k.type == KernelType::CubicSpline) {
+        // Kernel::valueSq's own branch-free form (the same value to the last bit)
+        f([](Real u) { return cubicSplinePieces(std::sqrt(u)); });
         return;
     }
     f([&k](Real u) { return k.valueSq(u); });

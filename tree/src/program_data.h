@@ -132,7 +132,15 @@ struct ParticleGrid {
     /// Calls f(begin, end) for ranges of sorted slots that together hold every point of the
     /// cells overlapping @p box (a superset of the points inside it), in ascending order.
     template <typename F>
-    void forEachRange(const AABB& box, F&& f) const;
+    void forEachRange(const AABB& box, F&& f) const {
+        forEachRangeWhile(box, [&](std::uint32_t b, std::uint32_t e) {
+            f(b, e);
+            return true;
+        });
+    }
+    /// The same, stopping when f returns false.
+    template <typename F>
+    void forEachRangeWhile(const AABB& box, F&& f) const;
 };
 
 /// A particle set compiled: the particles in the grid's order, with their support radius R_j
@@ -161,7 +169,7 @@ struct ParticleGroup {
 };
 
 template <typename F>
-void ParticleGrid::forEachRange(const AABB& box, F&& f) const {
+void ParticleGrid::forEachRangeWhile(const AABB& box, F&& f) const {
     if (keys.empty() || box.empty()) return;
     std::int64_t lo[3], hi[3];
     std::uint64_t rows = 1;
@@ -178,8 +186,8 @@ void ParticleGrid::forEachRange(const AABB& box, F&& f) const {
             std::int64_t iy = std::int64_t(r % std::uint64_t(dims[1]));
             std::int64_t iz = std::int64_t(r / std::uint64_t(dims[1]));
             if (ix >= lo[0] && ix <= hi[0] && iy >= lo[1] && iy <= hi[1] && iz >= lo[2] &&
-                iz <= hi[2])
-                f(start[c], start[c + 1]);
+                iz <= hi[2] && !f(start[c], start[c + 1]))
+                return;
         }
         return;
     }
@@ -191,7 +199,7 @@ void ParticleGrid::forEachRange(const AABB& box, F&& f) const {
             const std::uint64_t* it = std::lower_bound(kb, ke, k0);
             const std::uint64_t* jt = it;
             while (jt != ke && *jt <= k1) ++jt;
-            if (jt != it) f(start[std::size_t(it - kb)], start[std::size_t(jt - kb)]);
+            if (jt != it && !f(start[std::size_t(it - kb)], start[std::size_t(jt - kb)])) return;
         }
 }
 

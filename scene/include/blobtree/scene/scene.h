@@ -102,6 +102,8 @@ struct SceneLimits {
     std::int64_t maxImagePixels = std::int64_t(1) << 26;
     /// Largest file loadScene reads, in bytes.
     std::uint64_t maxFileBytes = std::uint64_t(1) << 31;
+    /// Largest particle file a `particles` leaf reads, in bytes.
+    std::uint64_t maxParticleFileBytes = std::uint64_t(1) << 40;
     /// Highest power of a variable in a polynomial term.
     int maxPolynomialPower = 64;
 };
