@@ -27,6 +27,6 @@ ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
 tested=$(date +%s)
 # A fixed seed: the smoke run tries the same inputs on every run (as many as the time allows),
 # so that what it finds is found again on the same commit; scripts/fuzz.sh alone draws one
-BUILD_DIR=$BUILD_DIR PARALLEL=3 SEED=${FUZZ_SEED:-1} scripts/fuzz.sh "${FUZZ_SECONDS:-60}"
+BUILD_DIR=$BUILD_DIR PARALLEL=4 SEED=${FUZZ_SEED:-1} scripts/fuzz.sh "${FUZZ_SECONDS:-60}"
 echo "sanitizers: build $((built - start)) s, tests $((tested - built)) s," \
      "fuzzing $(($(date +%s) - tested)) s"

@@ -340,7 +340,7 @@ TEST_CASE("marching cubes: random trees give closed 2-manifold meshes", "[mc][ra
     CHECK(ambiguous > 0);
 }
 
-TEST_CASE("marching cubes: particle sets give closed meshes on their surface", "[mc][particles]") {
+TEST_CASE("marching cubes: particle sets give closed meshes on their surface", "[mc][particles][threads]") {
     // An SPH-like block (a jittered lattice of spacing 2r below a wave, support 4r, volume
     // weights, iso 0.6, cells of 1.5r), alone, under a transform, and mixed with other leaves
     const Real r = 0.05;

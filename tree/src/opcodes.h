@@ -115,7 +115,7 @@ inline constexpr OpInfo kOps[] = {
      "sum of the ranges of the particles whose support reaches the frame box; the whole set's "
      "range when more than 512 particles lie in the box's cells",
      "sum of |s_j| L(K) / R_j over the particles whose box overlaps the frame box (the whole "
-     "set's sum beyond 512), times the frame's norm, times 1 + gamma(4)",
+     "set's sum beyond 512), times the frame's norm, times 1 + (terms + 4) 2^-52",
      "kept, shared (its grid visits only the cells near a point or box); constant 0 where "
      "the set's support misses the box"},
     {Op::Add, "Add", Operand::Register, Operand::Register, true,

@@ -51,6 +51,10 @@ void radixSort(std::vector<std::uint64_t>& keys, std::vector<std::uint32_t>& idx
 
 }  // namespace
 
+/// A factor >= 1 + gamma(n + 4): a sum of n non-negative terms, each with up to 3 roundings
+/// of its own, times it, bounds the exact sum.
+static Real sumRounding(std::size_t n) { return 1 + Real(n + 4) * Real(0x1p-52); }
+
 std::vector<std::uint32_t> ParticleGrid::build(const std::vector<Vec3>& pos, Real cellSize) {
     const std::size_t n = pos.size();
     keys.clear();
@@ -127,15 +131,21 @@ std::shared_ptr<const ParticleGroup> makeParticleGroup(const ParticleSet& set, s
         std::size_t(1));
     // Bounds over everything: each particle's contribution lies in s_j [K(aCut), K(0)]
     const Interval kr = g->kernel.range(0, g->kernel.aCut);
-    Interval total(0);
-    Real lip = 0;
     const Real kl = g->kernel.lipschitz();
-    for (std::size_t i = 0; i < n; ++i) {
-        total = total + Interval(g->s(i)) * kr;
-        lip += std::fabs(g->s(i)) * kl / g->R(i);
+    if (!perStrength && !perRadius) {
+        g->total = Interval(Real(n)) * (Interval(g->uniformStrength) * kr);  // n < 2^53: exact
+        g->lipTotal = Real(n) * (std::fabs(g->uniformStrength) * kl / g->uniformRadius) *
+                      sumRounding(1);
+    } else {
+        Interval total(0);
+        Real lip = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            total = total + Interval(g->s(i)) * kr;
+            lip += std::fabs(g->s(i)) * kl / g->R(i);
+        }
+        g->total = total;
+        g->lipTotal = lip * sumRounding(n);
     }
-    g->total = total;
-    g->lipTotal = lip * (1 + gamma(4));
     g->support = set.centres.inflated(g->reach);
     return g;
 }
@@ -174,7 +184,20 @@ std::size_t candidates(const ParticleGroup& g, const AABB& qbox, std::size_t lim
     return c;
 }
 
+/// True when particle j is certainly beyond reach of frame box @p qbox: its squared distance
+/// over R^2 exceeds the cut by far more than the rounding of the distance range (no root).
+bool certainlyOutOfReach(const ParticleGroup& g, std::size_t j, const AABB& qbox) {
+    const Vec3& c = g.pos[j];
+    Vec3 d = (qbox.lo - c).cwiseMax(c - qbox.hi).cwiseMax(Vec3::Zero());
+    Real r = g.R(j);
+    return d.squaredNorm() > g.uCut * (1 + Real(1e-12)) * (r * r);
+}
+
 Interval particleRange(const ParticleGroup& g, std::size_t j, const AABB& qbox, bool& reaches) {
+    if (certainlyOutOfReach(g, j, qbox)) {
+        reaches = false;
+        return Interval(0);
+    }
     Interval dr = PointSkeleton{g.pos[j]}.distanceRange(qbox);
     Real r = g.R(j);
     Real a0 = std::max(Real(0), nextDown(dr.lo / r)), a1 = nextUp(dr.hi / r);
@@ -229,13 +252,16 @@ Real lipParticles(const Tape& t, const ParticleGroup& g, const AABB& box) {
     Real f = g.frame == 0 ? 1 : t.frames[g.frame].norm;
     if (candidates(g, qbox, kGatherLimit) > kGatherLimit) return g.lipTotal * f;
     Real acc = 0;
+    std::size_t terms = 0;
     forParticlesNear(g, qbox, [&](std::size_t j) {
+        if (certainlyOutOfReach(g, j, qbox)) return;
+        ++terms;
         Interval dr = PointSkeleton{g.pos[j]}.distanceRange(qbox);
         Real r = g.R(j);
         Real a0 = std::max(Real(0), nextDown(dr.lo / r)), a1 = nextUp(dr.hi / r);
         acc += std::fabs(g.s(j)) * g.kernel.lipschitz(a0, a1) / r;
     });
-    return acc * f * (1 + gamma(4));
+    return acc * f * sumRounding(terms);
 }
 
 
@@ -248,14 +274,42 @@ std::vector<Real> densities(const ParticleGroup& g) {
     const std::size_t n = g.size(), cells = g.grid.keys.size();
     std::vector<Real> rho(n, 0);
     const ParticleGrid& G = g.grid;
-    const bool perR = !g.radius.empty();
+    // Structure of arrays for the inner loop: contiguous loads of each coordinate
+    std::vector<Real> xs(n), ys(n), zs(n), inv(g.radius.empty() ? 0 : n);
+    parallelFor<std::size_t>(
+        0, (n + 4095) / 4096,
+        [&](std::size_t blk) {
+            std::size_t e = std::min(n, (blk + 1) * 4096);
+            for (std::size_t i = blk * 4096; i < e; ++i) {
+                xs[i] = g.pos[i].x();
+                ys[i] = g.pos[i].y();
+                zs[i] = g.pos[i].z();
+                if (!inv.empty()) inv[i] = 1 / (g.radius[i] * g.radius[i]);
+            }
+        },
+        std::size_t(1));
     const Real uCut = g.uCut, invR2u = g.uniformInvR2;
-    withPointKernel(g.kernel, [&](auto K) {
+    // Cells within reach of a cell: span of them each side. A particle whose distance is
+    // within the rounding of the cell coordinates of the reach may fall outside them; it
+    // would add K(a) for a within 1e-15 of the support's end, below 1e-14 for every kernel.
+    const std::int64_t span = std::max<std::int64_t>(1, std::int64_t(std::ceil(g.reach / G.cell)));
+    auto rowRange = [&](std::uint64_t k0, std::uint64_t k1, std::uint32_t& b, std::uint32_t& e) {
+        auto it = std::lower_bound(G.keys.begin(), G.keys.end(), k0);
+        auto jt = it;
+        while (jt != G.keys.end() && *jt <= k1) ++jt;
+        if (jt == it) return false;
+        b = G.start[std::size_t(it - G.keys.begin())];
+        e = G.start[std::size_t(jt - G.keys.begin())];
+        return true;
+    };
+    auto run = [&](auto K, auto perRadius) {
+        constexpr bool perR = decltype(perRadius)::value;
+        constexpr int kLanes = 4;  // partial sums: a fixed order the compiler can vectorise
         parallelFor<std::size_t>(
             0, (cells + 63) / 64,
             [&](std::size_t blk) {
                 std::size_t ce = std::min(cells, (blk + 1) * 64);
-                std::uint32_t rb[9], re[9];
+                std::vector<std::uint32_t> rb, re;
                 for (std::size_t c = blk * 64; c < ce; ++c) {
                     std::uint64_t key = G.keys[c];
                     std::int64_t ix = std::int64_t(key % std::uint64_t(G.dims[0]));
@@ -263,34 +317,45 @@ std::vector<Real> densities(const ParticleGroup& g) {
                     std::int64_t iy = std::int64_t(rest % std::uint64_t(G.dims[1]));
                     std::int64_t iz = std::int64_t(rest / std::uint64_t(G.dims[1]));
                     int rows = 0;
-                    for (std::int64_t z = iz - 1; z <= iz + 1; ++z)
-                        for (std::int64_t y = iy - 1; y <= iy + 1; ++y) {
+                    rb.clear();
+                    re.clear();
+                    for (std::int64_t z = iz - span; z <= iz + span; ++z)
+                        for (std::int64_t y = iy - span; y <= iy + span; ++y) {
                             if (z < 0 || y < 0 || z >= G.dims[2] || y >= G.dims[1]) continue;
-                            std::uint64_t k0 = G.key(std::max<std::int64_t>(ix - 1, 0), y, z);
-                            std::uint64_t k1 = G.key(std::min<std::int64_t>(ix + 1, G.dims[0] - 1), y, z);
-                            auto it = std::lower_bound(G.keys.begin(), G.keys.end(), k0);
-                            auto jt = it;
-                            while (jt != G.keys.end() && *jt <= k1) ++jt;
-                            if (jt == it) continue;
-                            rb[rows] = G.start[std::size_t(it - G.keys.begin())];
-                            re[rows++] = G.start[std::size_t(jt - G.keys.begin())];
+                            std::uint64_t k0 = G.key(std::max<std::int64_t>(ix - span, 0), y, z);
+                            std::uint64_t k1 =
+                                G.key(std::min<std::int64_t>(ix + span, G.dims[0] - 1), y, z);
+                            std::uint32_t b, e;
+                            if (!rowRange(k0, k1, b, e)) continue;
+                            rb.push_back(b);
+                            re.push_back(e);
+                            ++rows;
                         }
                     for (std::uint32_t j = G.start[c]; j < G.start[c + 1]; ++j) {
-                        const Vec3 xj = g.pos[j];
-                        Real acc = 0;
-                        for (int r = 0; r < rows; ++r)
-                            for (std::uint32_t k = rb[r]; k < re[r]; ++k) {
-                                Real dx = xj.x() - g.pos[k].x(), dy = xj.y() - g.pos[k].y(),
-                                     dz = xj.z() - g.pos[k].z();
-                                Real invR2 = perR ? 1 / (g.radius[k] * g.radius[k]) : invR2u;
-                                Real u = (dx * dx + dy * dy + dz * dz) * invR2;
-                                acc += u < uCut ? K(std::min(u, uCut)) : Real(0);
-                            }
-                        rho[j] = acc;
+                        const Real xj = xs[j], yj = ys[j], zj = zs[j];
+                        Real lane[kLanes] = {0, 0, 0, 0};
+                        auto term = [&](std::uint32_t k) {
+                            Real dx = xj - xs[k], dy = yj - ys[k], dz = zj - zs[k];
+                            Real u = (dx * dx + dy * dy + dz * dz) * (perR ? inv[k] : invR2u);
+                            return u < uCut ? K(std::min(u, uCut)) : Real(0);
+                        };
+                        for (int r = 0; r < rows; ++r) {
+                            std::uint32_t k = rb[r];
+                            for (; k + kLanes <= re[r]; k += kLanes)
+                                for (int l = 0; l < kLanes; ++l) lane[l] += term(k + std::uint32_t(l));
+                            for (; k < re[r]; ++k) lane[0] += term(k);
+                        }
+                        rho[j] = (lane[0] + lane[1]) + (lane[2] + lane[3]);
                     }
                 }
             },
             std::size_t(1));
+    };
+    withPointKernel(g.kernel, [&](auto K) {
+        if (inv.empty())
+            run(K, std::false_type());
+        else
+            run(K, std::true_type());
     });
     return rho;
 }
