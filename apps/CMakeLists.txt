@@ -24,7 +24,7 @@ target_link_libraries(blobtree_cli_adapter_headers INTERFACE blobtree::polygoniz
 add_library(blobtree_cli_common STATIC cli_common.cpp)
 target_include_directories(blobtree_cli_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(blobtree_cli_common PUBLIC blobtree::scene blobtree::raymarch
-                      blobtree::io CLI11::CLI11 PRIVATE blobtree_options)
+                      blobtree::io CLI11::CLI11 PRIVATE blobtree_options blobtree_parallel)
 
 add_executable(blobtree main.cpp progress.cpp adapters.cpp cmd_info.cpp
     cmd_eval.cpp cmd_trace.cpp cmd_render.cpp cmd_mesh.cpp cmd_sample.cpp cmd_verify.cpp)

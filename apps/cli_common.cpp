@@ -1,5 +1,6 @@
 #include "cli_common.h"
 
+#include <blobtree/detail/parallel.h>
 #include <sys/resource.h>
 
 #include <unordered_set>
@@ -190,6 +191,12 @@ IntersectMethod intersectMethodFromName(const std::string& method) {
 }  // namespace blobtree::cli
 
 namespace blobtree::cli {
+
+int withThreads(int threads, const std::function<int()>& run) {
+    int rc = 0;
+    detail::runWithThreads(threads > 0 ? threads : 0, [&] { rc = run(); });
+    return rc;
+}
 
 double peakMemoryMiB() {
     struct rusage u {};

@@ -60,6 +60,11 @@ void addVerifyCommand(CLI::App& parent, std::vector<Subcommand>& commands);
 /// The name of an input in messages: "<stdin>" for "-".
 std::string displayName(const std::string& path);
 
+/// @p run() with every parallel loop it starts (loading and compiling the scene included) on
+/// at most @p threads threads (0: all cores); a negative count is left for the command to
+/// refuse.
+int withThreads(int threads, const std::function<int()>& run);
+
 /// This process's peak resident memory so far, in MiB (getrusage's ru_maxrss).
 double peakMemoryMiB();
 

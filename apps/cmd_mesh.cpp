@@ -108,7 +108,7 @@ void addMeshCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     sub->add_option("--adaptivity", opt->adaptivity, "vdb method: OpenVDB adaptivity in [0, 1]");
     sub->add_option("--threads", opt->threads, "Threads (default 0: all cores)");
     sub->add_flag("--quiet,-q", opt->quiet, "No progress on standard error");
-    commands.push_back(Subcommand{sub, [opt] { return runMesh(*opt); }});
+    commands.push_back(Subcommand{sub, [opt] { return withThreads(opt->threads, [&] { return runMesh(*opt); }); }});
 }
 
 }  // namespace blobtree::cli

@@ -77,7 +77,7 @@ void addRenderCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     sub->add_flag("--no-shadows", opt->noShadows, "No shadow rays");
     sub->add_flag("--quiet,-q", opt->quiet, "No progress on standard error");
     addMethodOption(*sub, opt->method);
-    commands.push_back(Subcommand{sub, [opt] { return runRender(*opt); }});
+    commands.push_back(Subcommand{sub, [opt] { return withThreads(opt->threads, [&] { return runRender(*opt); }); }});
 }
 
 }  // namespace blobtree::cli

@@ -63,7 +63,7 @@ void addSampleCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     sub->add_option("--band", opt->band, "Narrow band half width in voxels (default 3)");
     sub->add_option("--threads", opt->threads, "Threads (default 0: all cores)");
     sub->add_flag("--quiet,-q", opt->quiet, "No progress on standard error");
-    commands.push_back(Subcommand{sub, [opt] { return runSample(*opt); }});
+    commands.push_back(Subcommand{sub, [opt] { return withThreads(opt->threads, [&] { return runSample(*opt); }); }});
 }
 
 }  // namespace blobtree::cli

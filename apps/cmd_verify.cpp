@@ -103,7 +103,7 @@ void addVerifyCommand(CLI::App& parent, std::vector<Subcommand>& commands) {
     sub->add_option("--threads", opt->threads, "Threads (default 0: all cores)");
     sub->add_flag("--progress", opt->progress, "Show progress on standard error");
     sub->add_flag("--quiet,-q", opt->quiet, "No progress on standard error (the default)");
-    commands.push_back(Subcommand{sub, [opt] { return runVerify(*opt); }});
+    commands.push_back(Subcommand{sub, [opt] { return withThreads(opt->threads, [&] { return runVerify(*opt); }); }});
 }
 
 }  // namespace blobtree::cli
