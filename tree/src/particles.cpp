@@ -137,11 +137,31 @@ std::shared_ptr<const ParticleGroup> makeParticleGroup(const ParticleSet& set, s
         g->lipTotal = Real(n) * (std::fabs(g->uniformStrength) * kl / g->uniformRadius) *
                       sumRounding(1);
     } else {
+        // Partial sums per block of 8192, in parallel; each block's interval sum is outward
+        // rounded, so is their sum
+        const std::size_t blocks = (n + 8191) / 8192;
+        std::vector<Interval> totals(blocks, Interval(0));
+        std::vector<Real> lips(blocks, 0);
+        const ParticleGroup& G = *g;
+        parallelFor<std::size_t>(
+            0, blocks,
+            [&](std::size_t b) {
+                std::size_t e = std::min(n, (b + 1) * 8192);
+                Interval t(0);
+                Real l = 0;
+                for (std::size_t i = b * 8192; i < e; ++i) {
+                    t = t + Interval(G.s(i)) * kr;
+                    l += std::fabs(G.s(i)) * kl / G.R(i);
+                }
+                totals[b] = t;
+                lips[b] = l;
+            },
+            std::size_t(1));
         Interval total(0);
         Real lip = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-            total = total + Interval(g->s(i)) * kr;
-            lip += std::fabs(g->s(i)) * kl / g->R(i);
+        for (std::size_t b = 0; b < blocks; ++b) {
+            total = total + totals[b];
+            lip += lips[b];
         }
         g->total = total;
         g->lipTotal = lip * sumRounding(n);
