@@ -9,7 +9,7 @@ add_executable(bench_eval bench_eval.cpp)
 target_link_libraries(bench_eval PRIVATE blobtree::tree blobtree_options)
 target_compile_definitions(bench_eval PRIVATE BLOBTREE_BENCH_FLAGS="${BLOBTREE_BENCH_FLAGS}")
 
-foreach(dir raymarch polygonize reliability)
+foreach(dir raymarch polygonize reliability particles)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
         add_subdirectory(${dir})
     endif()
