@@ -11,10 +11,11 @@ add_executable(bench_particles bench_particles.cpp)
 target_include_directories(bench_particles PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../tests/support)
 target_link_libraries(bench_particles PRIVATE blobtree::polygonize blobtree::vdb blobtree::io
                       blobtree::tree blobtree_options TBB::tbb)
-target_compile_definitions(bench_particles PRIVATE BLOBTREE_BENCH_FLAGS="${BLOBTREE_BENCH_FLAGS}")
+# The command line it runs: the build tree's, or the one on the PATH
+set(_blobtreeBenchCli blobtree)
 if(TARGET blobtree)
     add_dependencies(bench_particles blobtree)
-    target_compile_definitions(bench_particles PRIVATE BLOBTREE_BENCH_CLI="$<TARGET_FILE:blobtree>")
-else()
-    target_compile_definitions(bench_particles PRIVATE BLOBTREE_BENCH_CLI="blobtree")
+    set(_blobtreeBenchCli "$<TARGET_FILE:blobtree>")
 endif()
+target_compile_definitions(bench_particles PRIVATE BLOBTREE_BENCH_FLAGS="${BLOBTREE_BENCH_FLAGS}"
+    BLOBTREE_BENCH_CLI="${_blobtreeBenchCli}")

@@ -673,27 +673,22 @@ int main(int argc, char** argv) {
             else
                 notes.push_back(label + ", " + ts +
                                 " thread(s): blobtree mesh failed: " + failure(res.cli));
-            std::fprintf(stderr, "[%.0f s] %s, %d thread(s): in process\n", now() - start,
-                         label.c_str(), t);
-            std::vector<std::string> args = {self,   "--child",         "ours", f.file, ts,
-                                             num(r), stem + "_ours.ply"};
-            if (ti == 0) args.push_back("--check");
-            res.ours = bestOf(args, dir);
-            res.oursValues = parseValues(res.ours.out);
-            if (!res.ours.ok)
-                notes.push_back(label + ", " + ts +
-                                " thread(s): in-process run failed: " + failure(res.ours));
-            if (runVdb) {
-                std::fprintf(stderr, "[%.0f s] %s, %d thread(s): OpenVDB\n", now() - start,
-                             label.c_str(), t);
-                args = {self, "--child", "vdb", f.file, ts, num(r), stem + "_vdb.ply"};
+            // This program as a child: the in-process run of @p kind, its values parsed
+            auto runChild = [&](const char* kind, const char* what, ChildRun& run,
+                                std::map<std::string, double>& values) {
+                std::fprintf(stderr, "[%.0f s] %s, %d thread(s): %s\n", now() - start,
+                             label.c_str(), t, what);
+                std::vector<std::string> args = {
+                    self, "--child", kind, f.file, ts, num(r), stem + "_" + kind + ".ply"};
                 if (ti == 0) args.push_back("--check");
-                res.vdb = bestOf(args, dir);
-                res.vdbValues = parseValues(res.vdb.out);
-                if (!res.vdb.ok)
-                    notes.push_back(label + ", " + ts +
-                                    " thread(s): OpenVDB run failed: " + failure(res.vdb));
-            }
+                run = bestOf(args, dir);
+                values = parseValues(run.out);
+                if (!run.ok)
+                    notes.push_back(label + ", " + ts + " thread(s): " + what +
+                                    " failed: " + failure(run));
+            };
+            runChild("ours", "in process", res.ours, res.oursValues);
+            if (runVdb) runChild("vdb", "OpenVDB", res.vdb, res.vdbValues);
             results.push_back(res);
         }
         if (!keep)
