@@ -793,12 +793,15 @@ int main(int argc, char** argv) {
         }
         const std::map<std::string, double>& v = res.vdbValues;
         if (has(v))
-            checks.rows.push_back({std::to_string(res.fluid->count), "OpenVDB",
-                                   fmt(valueOr(v, "triangles"), "%.0f"),
-                                   fmt(valueOr(v, "boundary_edges"), "%.0f"),
-                                   fmt(valueOr(v, "nonmanifold_edges"), "%.0f") + " / " +
-                                       fmt(valueOr(v, "nonmanifold_vertices"), "%.0f"),
-                                   "(another surface)", "", ""});
+            checks.rows.push_back(
+                {std::to_string(res.fluid->count), "OpenVDB", fmt(valueOr(v, "triangles"), "%.0f"),
+                 fmt(valueOr(v, "boundary_edges"), "%.0f"),
+                 fmt(valueOr(v, "nonmanifold_edges"), "%.0f") + " / " +
+                     fmt(valueOr(v, "nonmanifold_vertices"), "%.0f"),
+                 "(another surface)",
+                 "spheres skipped: " + fmt(valueOr(v, "ignored_small"), "%.0f") + " too small, " +
+                     fmt(valueOr(v, "ignored_large"), "%.0f") + " too large",
+                 ""});
     }
     heading(
         "Mesh checks (first thread count; meshes do not depend on it); vertex error: "
