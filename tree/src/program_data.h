@@ -132,7 +132,15 @@ struct ParticleGrid {
     /// Calls f(begin, end) for ranges of sorted slots that together hold every point of the
     /// cells overlapping @p box (a superset of the points inside it), in ascending order.
     template <typename F>
-    void forEachRange(const AABB& box, F&& f) const;
+    void forEachRange(const AABB& box, F&& f) const {
+        forEachRangeWhile(box, [&](std::uint32_t b, std::uint32_t e) {
+            f(b, e);
+            return true;
+        });
+    }
+    /// The same, stopping when f returns false.
+    template <typename F>
+    void forEachRangeWhile(const AABB& box, F&& f) const;
 };
 
 /// A particle set compiled: the particles in the grid's order, with their support radius R_j
@@ -161,7 +169,7 @@ struct ParticleGroup {
 };
 
 template <typename F>
-void ParticleGrid::forEachRange(const AABB& box, F&& f) const {
+void ParticleGrid::forEachRangeWhile(const AABB& box, F&& f) const {
     if (keys.empty() || box.empty()) return;
     std::int64_t lo[3], hi[3];
     std::uint64_t rows = 1;
@@ -178,8 +186,8 @@ void ParticleGrid::forEachRange(const AABB& box, F&& f) const {
             std::int64_t iy = std::int64_t(r % std::uint64_t(dims[1]));
             std::int64_t iz = std::int64_t(r / std::uint64_t(dims[1]));
             if (ix >= lo[0] && ix <= hi[0] && iy >= lo[1] && iy <= hi[1] && iz >= lo[2] &&
-                iz <= hi[2])
-                f(start[c], start[c + 1]);
+                iz <= hi[2] && !f(start[c], start[c + 1]))
+                return;
         }
         return;
     }
@@ -191,7 +199,7 @@ void ParticleGrid::forEachRange(const AABB& box, F&& f) const {
             const std::uint64_t* it = std::lower_bound(kb, ke, k0);
             const std::uint64_t* jt = it;
             while (jt != ke && *jt <= k1) ++jt;
-            if (jt != it) f(start[std::size_t(it - kb)], start[std::size_t(jt - kb)]);
+            if (jt != it && !f(start[std::size_t(it - kb)], start[std::size_t(jt - kb)])) return;
         }
 }
 
@@ -229,12 +237,13 @@ struct ProgramData {
 };
 
 /// Compiles particle set @p set in frame @p frame (particle_group.cpp).
+/// With @p order, also the grid's order (sorted slot -> particle index).
 std::shared_ptr<const ParticleGroup> makeParticleGroup(const ParticleSet& set, std::uint32_t frame,
-                                                       const FieldParams& params);
-/// The point members of @p g whose support reaches frame box @p qbox (distance range below the
-/// cut), as a primitive group of point skeletons with the fields a group of point nodes would
-/// have; @p bvhAbove as for PrimGroup::subset.
-PrimGroup particleSubset(const ParticleGroup& g, const AABB& qbox, std::size_t bvhAbove);
+                                                       const FieldParams& params,
+                                                       std::vector<std::uint32_t>* order = nullptr);
+/// rho_j = sum_k K(|x_j - x_k| / R_k) for the particles of @p unit (strengths ignored), in
+/// its order (the SPH weights' densities).
+std::vector<Real> sphDensities(const ParticleSet& unit);
 
 /// Builds the runs and, for groups of more than @p bvhAbove members, the BVH of a group whose
 /// members are filled in.

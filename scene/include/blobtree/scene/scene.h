@@ -102,6 +102,8 @@ struct SceneLimits {
     std::int64_t maxImagePixels = std::int64_t(1) << 26;
     /// Largest file loadScene reads, in bytes.
     std::uint64_t maxFileBytes = std::uint64_t(1) << 31;
+    /// Largest particle file a `particles` leaf reads, in bytes.
+    std::uint64_t maxParticleFileBytes = std::uint64_t(1) << 40;
     /// Highest power of a variable in a polynomial term.
     int maxPolynomialPower = 64;
 };
@@ -134,7 +136,8 @@ Camera framingCamera(const AABB& bounds, Real aspect, Real fovDeg = 40);
 const char* sceneSkeletonName(SkeletonType t);
 /// Scene spelling of an implicit shape ("sphere", "cube", ..., "polynomial").
 const char* sceneShapeName(ShapeType t);
-/// Scene spelling of a kernel ("wyvill", "poly", "metaball", "blinn", "inverse_square").
+/// Scene spelling of a kernel ("wyvill", "poly", "metaball", "blinn", "inverse_square",
+/// "cubic_spline").
 const char* sceneKernelName(KernelType t);
 
 }  // namespace blobtree
