@@ -34,10 +34,7 @@
 //   --markdown: Markdown tables (default: aligned text). --keep: leave the data and meshes in
 //   DIR (default /tmp/blobtree_bench_particles). Runs under 2 s are repeated (best of 3).
 
-#if __has_include(<blobtree/io/particle_files.h>)
 #include <blobtree/io/particle_files.h>
-#define BENCH_PARTICLE_READERS 1
-#endif
 #include <blobtree/polygonize/indexed_mesh.h>
 #include <blobtree/polygonize/marching_cubes.h>
 #include <blobtree/polygonize/mesh_files.h>
@@ -64,7 +61,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
-#include <iterator>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -79,28 +75,6 @@ using namespace blobtree;
 namespace bt = blobtree::testing;
 
 namespace {
-
-#ifndef BENCH_PARTICLE_READERS
-// Until the particle file readers are in: binary XYZ only
-struct ParticleArrays {
-    std::vector<Vec3> positions;
-};
-enum class ParticleFormat { Xyz };
-ParticleArrays readParticles(const std::string& path, ParticleFormat) {
-    std::ifstream in(path, std::ios::binary);
-    std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    ParticleArrays a;
-    for (std::size_t i = 0; i + 12 <= b.size(); i += 12) {
-        float v[3];
-        std::memcpy(v, b.data() + i, 12);
-        a.positions.emplace_back(v[0], v[1], v[2]);
-    }
-    return a;
-}
-KernelSpec benchKernel() { return KernelSpec::poly(3); }
-#else
-KernelSpec benchKernel() { return KernelSpec::cubicSpline(); }
-#endif
 
 const double kIso = 0.6;
 const double kSmoothingLength = 2;  ///< in particle radii (splashsurf's -l 2.0)
@@ -349,10 +323,9 @@ int childOurs(const std::string& file, int threads, double r, const std::string&
     in.particleRadius = r;
     in.smoothingLength = kSmoothingLength;
     in.radius = 2 * kSmoothingLength * r;
-    in.kernel = benchKernel();
+    in.kernel = KernelSpec::cubicSpline();
     in.weights = ParticleWeights::Sph;
     in.file = file;
-    in.format = "xyz";
     const std::size_t count = in.positions->size();
     Tree tree = particles(std::move(in));
     clock.lap("build");
