@@ -23,8 +23,8 @@
 // Anchor: OpenVDB's ParticlesToLevelSet on a narrow-band level set (voxel 1.5r, half width 3
 // voxels), one sphere of radius 2r per particle (a lattice of spacing 2r with jitter r/4 per
 // axis is covered by spheres of radius (sqrt(3) + 0.43) r at worst; 2r covers it but in the
-// worst-jittered cells, and its surface lies r beyond the outer centres where the SPH surface
-// lies about r), the smallest radius rasterized lowered to 1 voxel (OpenVDB's default 1.5 voxels
+// worst-jittered cells; its surface lies about 2r beyond the outer centres, the SPH surface
+// about r), the smallest radius rasterized lowered to 1 voxel (OpenVDB's default 1.5 voxels
 // would skip every particle), then volumeToMesh at isovalue 0 and the PLY write, in a child
 // process with TBB limited to T threads. It meshes a union of spheres, a different surface:
 // the speed anchor, not a reference for the error.
