@@ -44,23 +44,20 @@ template <typename KernelFn>
 inline void splatPoint(const Lattice& L, Real* __restrict acc, const Vec3& c, Real invR2,
                        Real uCut, Real s, Real reach, KernelFn K) {
     int i0, i1, j0, j1, k0, k1;
-    if (!L.range(0, c.x(), reach, i0, i1)) return;
+    if (!L.range(0, c.x(), reach, i0, i1) || !L.range(1, c.y(), reach, j0, j1) ||
+        !L.range(2, c.z(), reach, k0, k1))
+        return;
     const int n = L.n;
     const Real* __restrict zs = L.x[2].data();
     const Real cz = c.z();
-    // Rows are clipped to the support's sphere: d^2 below R^2 aCut^2 (widened by a relative
-    // 1e-12 over the rounding of the clip; the mask below decides exactly)
-    const Real d2Cut = uCut / invR2 * (1 + Real(1e-12));
     for (int i = i0; i <= i1; ++i) {
         Real dx = L.x[0][std::size_t(i)] - c.x();
         Real dx2 = dx * dx;
-        if (!(dx2 < d2Cut)) continue;
-        if (!L.range(1, c.y(), std::sqrt(d2Cut - dx2), j0, j1)) continue;
+        if (!(dx2 * invR2 < uCut)) continue;
         for (int j = j0; j <= j1; ++j) {
             Real dy = L.x[1][std::size_t(j)] - c.y();
             Real dxy = dx2 + dy * dy;
-            if (!(dxy < d2Cut)) continue;
-            if (!L.range(2, cz, std::sqrt(d2Cut - dxy), k0, k1)) continue;
+            if (!(dxy * invR2 < uCut)) continue;
             Real* __restrict row = acc + (std::size_t(i) * std::size_t(n) + std::size_t(j)) * std::size_t(n);
             for (int k = k0; k <= k1; ++k) {
                 Real dz = zs[k] - cz;
