@@ -39,6 +39,7 @@ SceneLimits fuzzLimits() {
     limits.maxExpandedLeaves = 20000;
     limits.maxExpandedNodes = 40000;
     limits.maxFileBytes = 1 << 20;
+    limits.maxParticleFileBytes = 1 << 20;  // a "file" naming a device or a FIFO stops there
     return limits;
 }
 
