@@ -384,6 +384,24 @@ TEST_CASE("cli: every example scene passes info", "[cli][info]") {
     }
 }
 
+TEST_CASE("cli: the particle example reads its file and meshes closed", "[cli][particles]") {
+    TempDir dir;
+    std::string scene = std::string(BLOBTREE_TEST_SOURCE_DIR) + "/examples/scenes/fluid.json";
+    Result info = run(dir, "info '" + scene + "'");
+    INFO(info.err);
+    REQUIRE(info.status == 0);
+    CHECK(nlohmann::json::parse(info.out)["particles"].get<int>() == 6670);
+    std::string out = dir.file("fluid.ply");
+    Result mesh = run(dir, "mesh '" + scene + "' -o '" + out + "' --cube-size 1.5 --threads 2");
+    INFO(mesh.err);
+    REQUIRE(mesh.status == 0);
+    CHECK(mesh.err.find(" 0 boundary and 0 non-manifold edges, Euler characteristic 2,") !=
+          std::string::npos);
+    // --cube-size with a voxel size, or without a particle radius in the scene, is refused
+    Result both = run(dir, "mesh '" + scene + "' -o '" + out + "' --cube-size 1.5 --voxel-size 0.1");
+    CHECK(both.status == 2);
+}
+
 #ifdef BLOBTREE_EXAMPLE_DIR
 TEST_CASE("examples: the programs write the committed scenes", "[cli][examples]") {
     for (const char* name : {"molecule", "figure", "bracket"}) {
