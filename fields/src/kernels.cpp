@@ -88,7 +88,7 @@ Real slopeUpperBound(const Kernel& k, Real a) {
         break;
     }
     case KernelType::InverseSquare:
-        if (!(a > 0)) return kInfinity;
+        if (!(a >= Real(1e-93))) return kInfinity;  // 2 / a^3 would near overflow
         s = 2 * (((1 / a) / a) / a);
         rel = gamma(8);
         break;
@@ -197,9 +197,11 @@ Interval Kernel::range(Real a0, Real a1) const {
         return 0;
     };
     Real errHi = std::isfinite(vHi) ? 2 * err(a0, vHi) : 0;
-    Real errLo = vLo > 0 ? 2 * err(a1, vLo) : 0;
-    // K >= 0 everywhere, so the lower end is clamped to 0
-    Real lo = vLo > 0 ? std::max(Real(0), nextDown(vLo - errLo)) : 0;
+    // K >= 0 everywhere, so the lower end is clamped to 0 (and is 0 where K(a1) is +inf: the
+    // inverse square kernel near its centre)
+    const bool finiteLo = vLo > 0 && std::isfinite(vLo);
+    Real errLo = finiteLo ? 2 * err(a1, vLo) : 0;
+    Real lo = finiteLo ? std::max(Real(0), nextDown(vLo - errLo)) : 0;
     Real hi = nextUp(vHi + errHi);
     return Interval(lo, hi);
 }

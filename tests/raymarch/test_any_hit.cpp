@@ -218,14 +218,19 @@ TEST_CASE("anyHit agrees with closestHit on the exact path", "[raymarch][blob][a
     check("exact", scenes, tally);
 }
 
-/// Up to 120 scenes made by @p make from seeds times @p mult, those of the path @p onPath
-/// takes, until 40000 rays are compared.
+/// Scenes made by @p make from seeds times @p mult, those of the path @p onPath takes, until
+/// 40000 rays are compared and every kind of ray that check() counts has its share (which
+/// scenes a seed makes depends on the compiler's order of evaluating arguments), up to 240.
 template <typename Make, typename OnPath>
 void compareScenes(const char* what, std::uint64_t mult, int raysPerScene, Make&& make,
                    OnPath&& onPath) {
     Tally tally;
     long scenes = 0;
-    for (std::uint64_t seed = 1; seed <= 120 && tally.rays < 40000; ++seed) {
+    auto enough = [&] {
+        return tally.rays >= 40000 && tally.hits > tally.rays / 10 &&
+               tally.shortRanges > tally.rays / 20 && tally.inside > tally.rays / 40;
+    };
+    for (std::uint64_t seed = 1; seed <= 240 && !enough(); ++seed) {
         RandomTrees r(seed * mult);
         const Program p = make(r);
         if (!onPath(BlobIntersector(p))) continue;

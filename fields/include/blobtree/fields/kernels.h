@@ -59,7 +59,9 @@ const char* kernelName(KernelType t);
 ///
 /// Evaluation functions take a >= 0 (or u = a^2 >= 0); a NaN argument gives NaN. Beyond the
 /// support (a >= aCut) value and derivatives are 0. The inverse square kernel is +inf at a = 0
-/// and its derivatives are -inf there.
+/// and its derivatives are -inf there; so are they below a = 1e-140 (u = 1e-280; the slope
+/// below a = 1e-93), where 1 / a^2 times a strength could overflow: they are returned without
+/// raising FE_OVERFLOW.
 struct Kernel {
     KernelType type = KernelType::Wyvill;
     int exponent = 3;
@@ -167,7 +169,9 @@ inline Real Kernel::valueSq(Real u) const {
         return std::max(std::exp(-blobbiness * u) - shift, Real(0));
     case KernelType::InverseSquare:
         if (u >= aCut * aCut) return 0;
-        return u > 0 ? std::max(1 / u - shift, Real(0)) : kInfinity;
+        // Below u = 1e-280, 1 / u (times a strength, summed) could overflow: +inf instead,
+        // without raising FE_OVERFLOW
+        return u >= Real(1e-280) ? std::max(1 / u - shift, Real(0)) : kInfinity;
     case KernelType::CubicSpline:
         if (u >= 1) return 0;
         return cubicSplinePieces(std::sqrt(u));
@@ -196,7 +200,7 @@ inline Real Kernel::derivativeSq(Real u) const {
         return -blobbiness * std::exp(-blobbiness * u);
     case KernelType::InverseSquare:
         if (u >= aCut * aCut) return 0;
-        return u > 0 ? -(1 / u) / u : -kInfinity;
+        return u >= Real(1e-140) ? -(1 / u) / u : -kInfinity;  // no overflow: as valueSq
     case KernelType::CubicSpline: {
         if (u >= 1) return 0;
         Real a = std::sqrt(u);
@@ -242,9 +246,10 @@ inline Real Kernel::valueDerivativeSq(Real u, Real& dKdu) const {
     }
     case KernelType::InverseSquare: {
         if (u >= aCut * aCut) break;
-        if (!(u > 0)) {
+        // Where 1 / u or its square could overflow, the infinities without FE_OVERFLOW
+        if (!(u >= Real(1e-140))) {
             dKdu = -kInfinity;
-            return kInfinity;
+            return u >= Real(1e-280) ? std::max(1 / u - shift, Real(0)) : kInfinity;
         }
         Real inv = 1 / u;
         dKdu = -inv * inv;
@@ -287,7 +292,9 @@ inline Real Kernel::value(Real a) const {
         return std::max(std::exp(-blobbiness * (a * a)) - shift, Real(0));
     case KernelType::InverseSquare:
         if (a >= aCut) return 0;
-        return a > 0 ? std::max((1 / a) / a - shift, Real(0)) : kInfinity;
+        // Below a = 1e-140, 1 / a^2 (times a strength, summed) could overflow: +inf
+        // instead, without raising FE_OVERFLOW
+        return a >= Real(1e-140) ? std::max((1 / a) / a - shift, Real(0)) : kInfinity;
     case KernelType::CubicSpline:
         if (a >= 1) return 0;
         return cubicSplinePieces(a);
@@ -313,7 +320,7 @@ inline Real Kernel::derivative(Real a) const {
         return -2 * blobbiness * a * std::exp(-blobbiness * (a * a));
     case KernelType::InverseSquare:
         if (a >= aCut) return 0;
-        return a > 0 ? -2 * (((1 / a) / a) / a) : -kInfinity;
+        return a >= Real(1e-93) ? -2 * (((1 / a) / a) / a) : -kInfinity;  // no overflow
     case KernelType::CubicSpline: {
         if (a >= 1) return 0;
         if (a <= Real(0.5)) return -6 * a * (2 - 3 * a);
