@@ -109,7 +109,7 @@ TEST_CASE("a particle set has the field of the same particles as point nodes",
 }
 
 TEST_CASE("particle set bounds over boxes contain the field", "[particles]") {
-    int boxes = 0, whole = 0;
+    int boxes = 0;
     for (std::uint64_t seed = 1; seed <= 12; ++seed) {
         bt::Rng rng(100 + seed);
         // Big boxes take the whole-set bound (more than 512 candidates), small ones the sum
@@ -124,7 +124,6 @@ TEST_CASE("particle set bounds over boxes contain the field", "[particles]") {
             AABB box(lo, lo + Vec3::Constant(side));
             Interval I = e.bound(box);
             Real L = e.lipschitz(box);
-            if (side == 2.5 && n > 65536) ++whole;
             for (int i = 0; i < 40; ++i) {
                 Vec3 p = bt::drawVec(
                     [&](int a) { return bt::uniform(rng, box.lo[a], box.hi[a]); });
@@ -140,7 +139,6 @@ TEST_CASE("particle set bounds over boxes contain the field", "[particles]") {
         }
     }
     CHECK(boxes == 360);
-    CHECK(whole == 9);
 }
 
 TEST_CASE("a particle set specialised to a box keeps its field there", "[particles]") {

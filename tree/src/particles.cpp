@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 namespace blobtree {
 
@@ -397,13 +396,6 @@ std::vector<Real> sphDensities(const ParticleSet& unit) {
 
 namespace {
 
-std::string fmtReal(Real v) {
-    std::ostringstream s;
-    s.precision(17);
-    s << v;
-    return s.str();
-}
-
 std::string at(const char* array, std::size_t j) {
     return std::string(array) + "[" + std::to_string(j) + "]";
 }
@@ -427,7 +419,7 @@ Tree particles(ParticleInput in) {
     if (!in.radii) {
         if (!std::isfinite(in.radius)) throw InvalidArgument("radius", "must be finite");
         if (!(in.radius > 0))
-            throw InvalidArgument("radius", "must be > 0, got " + fmtReal(in.radius));
+            throw InvalidArgument("radius", "must be > 0, got " + detail::formatReal17(in.radius));
     }
     if (!in.strengths) {
         if (!std::isfinite(in.strength)) throw InvalidArgument("strength", "must be finite");
@@ -492,7 +484,7 @@ Tree particles(ParticleInput in) {
     if (badR < n) {
         Real r = (*in.radii)[badR];
         throw InvalidArgument(at("radius", badR), std::isfinite(r)
-                                                      ? "must be > 0, got " + fmtReal(r)
+                                                      ? "must be > 0, got " + detail::formatReal17(r)
                                                       : std::string("must be finite"));
     }
     if (badS < n)

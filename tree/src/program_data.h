@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -237,6 +238,9 @@ struct ProgramData {
 };
 
 /// Compiles particle set @p set in frame @p frame (particle_group.cpp).
+/// @p v with 17 significant digits (the builders' messages).
+std::string formatReal17(Real v);
+
 /// With @p order, also the grid's order (sorted slot -> particle index).
 std::shared_ptr<const ParticleGroup> makeParticleGroup(const ParticleSet& set, std::uint32_t frame,
                                                        const FieldParams& params,

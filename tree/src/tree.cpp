@@ -1,5 +1,7 @@
 #include <blobtree/tree/tree.h>
 
+#include "program_data.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -7,14 +9,21 @@
 
 namespace blobtree {
 
-namespace {
+namespace detail {
 
-std::string fmt(Real v) {
+std::string formatReal17(Real v) {
     std::ostringstream s;
     s.precision(17);
     s << v;
     return s.str();
 }
+
+}  // namespace detail
+
+namespace {
+
+using detail::formatReal17;
+std::string fmt(Real v) { return formatReal17(v); }
 
 void validateCommon(Real radius, Real strength, const KernelSpec& kernel) {
     if (!std::isfinite(radius)) throw InvalidArgument("radius", "must be finite");
